@@ -1,0 +1,85 @@
+"""Primary hits: Embree traces one ray per pixel centre and fills a `HitBuffer`."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
+
+from .camera import CameraFrame
+from .geometry import SceneGeometry
+
+
+@dataclass(frozen=True)
+class HitBuffer:
+    """What a primary ray hit, per pixel: four arrays of width*height, row-major from the
+    top-left pixel (structure of arrays, so that the kernel reads each one contiguously).
+
+    t:    float32, distance from the eye along the unit ray; +inf where nothing was hit.
+    prim: int32, index of the triangle hit in `SceneGeometry.faces`; -1 where nothing was hit.
+    u, v: float32 barycentrics, Embree's convention: p = (1 - u - v) p0 + u p1 + v p2.
+    """
+
+    width: int
+    height: int
+    t: np.ndarray
+    prim: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+
+    @classmethod
+    def empty(cls, width: int, height: int) -> HitBuffer:
+        n = width * height
+        return cls(width, height, np.full(n, np.inf, np.float32), np.full(n, -1, np.int32),
+                   np.zeros(n, np.float32), np.zeros(n, np.float32))
+
+    @property
+    def pixels(self) -> int:
+        return self.width * self.height
+
+
+class Tracer:
+    """The scene's BVH, built once; `trace_primary` may then be called for any camera."""
+
+    def __init__(self, geometry: SceneGeometry) -> None:
+        self.geometry = geometry
+        self.embree = None
+        if geometry.triangle_count:
+            self.embree = rtcore_scene.EmbreeScene()
+            TriangleMesh(self.embree, geometry.positions, geometry.faces)
+            # Embree builds the BVH lazily, at the first query: force it now, so that building
+            # is timed as building and tracing as tracing.
+            self.embree.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))
+
+
+def trace_primary(tracer: Tracer, frame: CameraFrame, threads: int | None = None,
+                  band_rows: int = 32) -> HitBuffer:
+    """One ray per pixel centre, from the eye at the origin.
+
+    The image is cut into bands of rows that the threads take in turn: embreex releases the GIL
+    while it traces, so the bands run on all cores; each thread makes its own rays.
+    """
+    hits = HitBuffer.empty(frame.width, frame.height)
+    if tracer.embree is None:
+        return hits
+    width = frame.width
+    origins = np.zeros((band_rows * width, 3), np.float32)  # shared, read-only
+
+    def trace_band(row0: int) -> None:
+        row1 = min(row0 + band_rows, frame.height)
+        dirs = frame.directions(row0, row1)
+        out = tracer.embree.run(origins[: len(dirs)], dirs, output=1)
+        span = slice(row0 * width, row1 * width)
+        hits.prim[span] = out["primID"]
+        hit = out["primID"] >= 0
+        hits.t[span] = np.where(hit, out["tfar"], np.inf)
+        hits.u[span] = out["u"]
+        hits.v[span] = out["v"]
+
+    with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
+        list(pool.map(trace_band, range(0, frame.height, band_rows)))
+    return hits

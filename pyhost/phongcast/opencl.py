@@ -1,0 +1,191 @@
+"""The OpenCL shader: kernels/shade.cl on PoCL's CPU device (or any OpenCL device).
+
+Programs are built once per process for each configuration (device, light counts by kind,
+precision). Mesh and table buffers are made once per `ShadingInputs` and kept; the hit buffer
+and the output layers are wrapped in place (CL_MEM_USE_HOST_PTR), which PoCL's CPU device
+uses without a copy.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .hits import HitBuffer
+from .shading import Layers, ShadingInputs
+
+KERNEL_DIR = Path(__file__).parent / "kernels"
+PRECISIONS = ("fast", "accurate")
+OUTPUTS = ("beauty", "diffuse", "specular", "ambient", "emissive", "depth", "normal")
+
+
+class OpenCLError(RuntimeError):
+    """No platform, no such device, or a build failure; `log` holds the build log."""
+
+    def __init__(self, message: str, log: str = "") -> None:
+        super().__init__(message)
+        self.log = log
+
+
+def _cl():
+    # pyopencl is imported only when OpenCL is used: --backend numpy renders without it.
+    import pyopencl
+
+    return pyopencl
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    index: int
+    platform: str
+    name: str
+    kind: str  # "CPU", "GPU", ...
+
+
+def _all_devices() -> list:
+    cl = _cl()
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:  # no ICD loader or no platform
+        return []
+    devices = []
+    for platform in platforms:
+        try:
+            devices += platform.get_devices()
+        except cl.Error:  # a platform without devices
+            continue
+    return devices
+
+
+def list_devices() -> list[DeviceInfo]:
+    """Every OpenCL device of every platform, numbered as --device takes them."""
+    cl = _cl()
+    return [DeviceInfo(i, d.platform.name, d.name, cl.device_type.to_string(d.type))
+            for i, d in enumerate(_all_devices())]
+
+
+def default_device_index() -> int:
+    """The first CPU device (PoCL's), else device 0."""
+    return next((info.index for info in list_devices() if "CPU" in info.kind), 0)
+
+
+@functools.cache
+def _context(index: int):
+    cl = _cl()
+    devices = _all_devices()
+    if not devices:
+        raise OpenCLError("no OpenCL platform found (pocl-binary-distribution provides PoCL's "
+                          "CPU device); --backend numpy renders without OpenCL")
+    if not 0 <= index < len(devices):
+        raise OpenCLError(f"no OpenCL device {index}: there are {len(devices)} "
+                          "(see 'phongcast devices'); --backend numpy renders without OpenCL")
+    context = cl.Context([devices[index]])
+    return context, cl.CommandQueue(context), devices[index]
+
+
+@dataclass(frozen=True)
+class KernelConfig:
+    """What a shading program is compiled for: model no more than the scene holds."""
+
+    directional: int
+    point: int
+    spot: int
+    precision: str
+
+    def options(self) -> list[str]:
+        return [f"-DN_DIRECTIONAL={self.directional}", f"-DN_POINT={self.point}",
+                f"-DN_SPOT={self.spot}",
+                f"-DPHONG_ACCURATE={int(self.precision == 'accurate')}",
+                f"-I{KERNEL_DIR}"]
+
+
+@functools.cache
+def build_program(device_index: int, source_name: str, options: tuple[str, ...]):
+    """Build a program of kernels/ once per process; PoCL caches the binary across processes."""
+    cl = _cl()
+    context, _, device = _context(device_index)
+    source = (KERNEL_DIR / source_name).read_text()
+    program = cl.Program(context, source)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pyopencl warns on any non-empty build log
+            return program.build(options=list(options))
+    except cl.Error as err:  # its message carries the build log
+        raise OpenCLError(f"building kernels/{source_name} failed on {device.platform.name} / "
+                          f"{device.name}; --backend numpy renders without OpenCL",
+                          log=str(err)) from None
+
+
+class OpenCLShader:
+    """Shades hit buffers on one device. Keep one per device: it keeps its programs and the
+    buffers of the last `ShadingInputs`."""
+
+    def __init__(self, device_index: int | None = None, precision: str = "fast") -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        self.device_index = default_device_index() if device_index is None else device_index
+        self.context, self.queue, self.device = _context(self.device_index)
+        self.precision = precision
+        self._inputs: ShadingInputs | None = None
+        self._buffers: dict[str, object] = {}
+
+    @property
+    def device_name(self) -> str:
+        return f"{self.device.platform.name} / {self.device.name}"
+
+    @property
+    def real(self) -> type:
+        return np.float64 if self.precision == "accurate" else np.float32
+
+    def _wrap(self, array: np.ndarray, writable: bool = False):
+        cl = _cl()
+        flags = (cl.mem_flags.READ_WRITE if writable else cl.mem_flags.READ_ONLY)
+        if array.nbytes == 0:  # OpenCL has no empty buffers
+            array = np.zeros(4, array.dtype)
+        return cl.Buffer(self.context, flags | cl.mem_flags.USE_HOST_PTR, hostbuf=array)
+
+    def _bind(self, inputs: ShadingInputs) -> None:
+        """Make the mesh and table buffers, once per ShadingInputs."""
+        if self._inputs is inputs:
+            return
+        g = inputs.geometry
+        environment = np.concatenate([inputs.ambient, inputs.background])
+        self._arrays = {  # kept referenced while any kernel may read them
+            "positions": g.positions, "normals": g.normals, "faces": g.faces,
+            "face_material": g.face_material,
+            "materials": np.ascontiguousarray(inputs.materials, dtype=self.real),
+            "lights": np.ascontiguousarray(inputs.lights.rows, dtype=self.real),
+            "environment": np.ascontiguousarray(environment, dtype=self.real),
+        }
+        self._buffers = {name: self._wrap(a) for name, a in self._arrays.items()}
+        self._inputs = inputs
+        lights = inputs.lights
+        config = KernelConfig(lights.directional, lights.point, lights.spot, self.precision)
+        self._kernel = build_program(self.device_index, "shade.cl",
+                                     tuple(config.options())).shade
+
+    def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None
+              ) -> Layers:
+        """Shade every pixel of `hits`; `out` (float32 layers of the same size) is reused."""
+        cl = _cl()
+        self._bind(inputs)
+        layers = out if out is not None else Layers.empty(hits.width, hits.height)
+        ins = [self._wrap(a) for a in (hits.t, hits.prim, hits.u, hits.v)]
+        outs = [self._wrap(getattr(layers, name), writable=True) for name in OUTPUTS]
+        b = self._buffers
+        self._kernel(self.queue, (hits.pixels,), None, *ins, b["positions"], b["normals"],
+                     b["faces"], b["face_material"], b["materials"], b["lights"],
+                     b["environment"], *outs)
+        # Mapping hands the results back to the host: with USE_HOST_PTR on a CPU device it
+        # is the host array itself, no copy.
+        for buf, name in zip(outs, OUTPUTS, strict=True):
+            mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0,
+                                              getattr(layers, name).shape, np.float32)
+            mapped.base.release()
+        self.queue.finish()
+        return layers
+

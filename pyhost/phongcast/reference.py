@@ -1,0 +1,167 @@
+"""The NumPy reference shader: the lighting model of docs/lighting.md in float64.
+
+It reads the same float32 hit buffer and mesh as the OpenCL shader and is the oracle of every
+accuracy test. Each function below is one formula of the model, vectorized over pixels: the
+kernel unit tests evaluate them too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .hits import HitBuffer
+from .shading import (
+    DISTANCE_FLOOR,
+    L_COLOR,
+    L_COS_OUTER,
+    L_DIRECTION,
+    L_INTENSITY,
+    L_INV_CONE_WIDTH,
+    L_INV_RANGE,
+    L_POSITION,
+    L_SPECULAR,
+    M_AMBIENT,
+    M_DIFFUSE,
+    M_EMISSIVE,
+    M_SHININESS,
+    M_SPECULAR,
+    Layers,
+    ShadingInputs,
+)
+
+CHUNK = 1 << 18  # pixels shaded at once: bounds the float64 temporaries to ~100 MB
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def normalize(x: np.ndarray) -> np.ndarray:
+    """x / |x|, 0 for a zero vector."""
+    length = np.sqrt(dot(x, x))[..., None]
+    return np.divide(x, length, out=np.zeros_like(x), where=length > 0)
+
+
+def position_from_barycentrics(p0, p1, p2, u, v):
+    return (1 - u - v)[..., None] * p0 + u[..., None] * p1 + v[..., None] * p2
+
+
+def interpolate_normal(n0, n1, n2, u, v, ng_unit):
+    n = position_from_barycentrics(n0, n1, n2, u, v)
+    length = np.sqrt(dot(n, n))[..., None]
+    return np.where(length > 0, n / np.where(length > 0, length, 1), ng_unit)
+
+
+def face_forward(n, ng, view):
+    return np.where((dot(ng, view) < 0)[..., None], -n, n)
+
+
+def reflect_light(n, l, n_dot_l):
+    """r = 2 n (n.l) - l"""
+    return 2 * n_dot_l[..., None] * n - l
+
+
+def diffuse_factor(n_dot_l):
+    return np.maximum(n_dot_l, 0)
+
+
+def specular_power(x, sh):
+    """x^sh on [0, 1] with x^0 = 1, 0^0 included."""
+    x, sh = np.broadcast_arrays(np.asarray(x), np.asarray(sh))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(sh == 0, 1.0, np.where(x > 0, np.power(np.maximum(x, 0), sh), 0.0))
+
+
+def specular_factor(n_dot_l, r, view, sh, gate=True):
+    x = np.maximum(dot(r, view), 0)
+    power = specular_power(x, sh)
+    return np.where(n_dot_l > 0, power, 0.0) if gate else power
+
+
+def distance_window(d, inv_range):
+    """clamp(1 - (d/range)^4, 0, 1)^2; 1 when there is no range (inv_range = 0)."""
+    return np.clip(1 - (d * inv_range) ** 4, 0, 1) ** 2
+
+
+def inverse_square(d):
+    return 1 / (d * d)
+
+
+def spot_cone(cd, cos_outer, inv_width):
+    return np.clip((cd - cos_outer) * inv_width, 0, 1) ** 2
+
+
+def incident_light(row: np.ndarray, kind: str, p: np.ndarray):
+    """(l, att) of one light at the points p: unit direction to the light and attenuation."""
+    if kind == "directional":
+        l = np.broadcast_to(-row[L_DIRECTION:L_DIRECTION + 3], p.shape)
+        return l, np.full(len(p), row[L_INTENSITY])
+    to_light = row[L_POSITION:L_POSITION + 3] - p
+    d = np.maximum(np.sqrt(dot(to_light, to_light)), DISTANCE_FLOOR)
+    l = to_light / d[:, None]
+    att = row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d)
+    if kind == "spot":
+        cd = dot(row[L_DIRECTION:L_DIRECTION + 3], -l)
+        att = att * spot_cone(cd, row[L_COS_OUTER], row[L_INV_CONE_WIDTH])
+    return l, att
+
+
+def shade_reference(hits: HitBuffer, inputs: ShadingInputs, *, gate_specular: bool = True,
+                    dtype: type = np.float64) -> Layers:
+    """Shade every pixel. `gate_specular=False` is the lecture's literal formula (highlights on
+    faces turned away from the light), kept to show that failure; `dtype=np.float32` is the
+    single-precision NumPy variant the benchmarks chart."""
+    layers = Layers.empty(hits.width, hits.height, dtype)
+    flat = {name: getattr(layers, name).reshape(hits.pixels, -1) for name in
+            ("beauty", "diffuse", "specular", "ambient", "emissive", "normal", "depth")}
+    for array in flat.values():
+        array[:] = 0
+    flat["beauty"][:, :3] = inputs.background
+    flat["depth"][:] = np.inf
+
+    pixels = np.flatnonzero(hits.prim >= 0)
+    for start in range(0, len(pixels), CHUNK):
+        idx = pixels[start:start + CHUNK]
+        terms, n = _shade_hits(hits, inputs, idx, gate_specular, dtype)
+        for name, value in terms.items():
+            flat[name][idx] = value
+        flat["beauty"][idx, :3] = sum(terms.values())
+        flat["beauty"][idx, 3] = 1
+        flat["normal"][idx] = n
+        flat["depth"][idx, 0] = hits.t[idx]
+    return layers
+
+
+def _shade_hits(hits: HitBuffer, inputs: ShadingInputs, idx: np.ndarray, gate: bool,
+                dtype: type) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    g = inputs.geometry
+    prim = hits.prim[idx]
+    f = g.faces[prim]
+    p0, p1, p2 = (g.positions[f[:, k]].astype(dtype) for k in range(3))
+    u, v = hits.u[idx].astype(dtype), hits.v[idx].astype(dtype)
+    ng = np.cross(p1 - p0, p2 - p0)
+    p = position_from_barycentrics(p0, p1, p2, u, v)
+    view = normalize(-p)  # the eye is the origin
+    n = interpolate_normal(*(g.normals[f[:, k]].astype(dtype) for k in range(3)), u, v,
+                           normalize(ng))
+    n = face_forward(n, ng, view)
+
+    mat = inputs.materials.astype(dtype)[g.face_material[prim]]
+    m_d, m_s = mat[:, M_DIFFUSE:M_DIFFUSE + 3], mat[:, M_SPECULAR:M_SPECULAR + 3]
+    sh = mat[:, M_SHININESS]
+    diffuse = np.zeros_like(p)
+    specular = np.zeros_like(p)
+    lights = inputs.lights
+    kinds = (["directional"] * lights.directional + ["point"] * lights.point
+             + ["spot"] * lights.spot)
+    for row, kind in zip(lights.rows.astype(dtype), kinds, strict=True):
+        l, att = incident_light(row, kind, p)
+        n_dot_l = dot(n, l)
+        r = reflect_light(n, l, n_dot_l)
+        diffuse += (att * diffuse_factor(n_dot_l))[:, None] * row[L_COLOR:L_COLOR + 3] * m_d
+        specular += ((att * specular_factor(n_dot_l, r, view, sh, gate))[:, None]
+                     * row[L_SPECULAR:L_SPECULAR + 3] * m_s)
+    terms = {"emissive": mat[:, M_EMISSIVE:M_EMISSIVE + 3],
+             "ambient": inputs.ambient.astype(dtype) * mat[:, M_AMBIENT:M_AMBIENT + 3],
+             "diffuse": diffuse, "specular": specular}
+    return terms, n

@@ -1,0 +1,128 @@
+"""The whole pipeline as plain function calls: what `phongcast render` does, step by step."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .camera import CameraFrame
+from .film import write_exr, write_png
+from .geometry import SceneGeometry, build_geometry
+from .hits import HitBuffer, Tracer, trace_primary
+from .opencl import OpenCLShader
+from .reference import shade_reference
+from .scene import DEFAULT_MEMORY_BUDGET, Light, Scene, SceneError, load_scene
+from .shading import Layers, ShadingInputs, shading_inputs
+
+BACKENDS = ("opencl", "numpy")
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    width: int | None = None  # None: the scene's
+    height: int | None = None
+    backend: str = "opencl"
+    precision: str = "fast"  # opencl only: fast | accurate (lighting.md)
+    device: int | None = None  # OpenCL device index; None: the first CPU device
+    memory_budget: int = DEFAULT_MEMORY_BUDGET
+
+
+@dataclass
+class RenderResult:
+    scene: Scene
+    geometry: SceneGeometry
+    hits: HitBuffer
+    layers: Layers
+    device: str
+    seconds: dict[str, float] = field(default_factory=dict)  # per stage
+
+    def stats(self) -> dict[str, object]:
+        return {**{k: round(v, 6) for k, v in self.seconds.items()}, "device": self.device,
+                "width": self.hits.width, "height": self.hits.height,
+                "triangles": self.geometry.triangle_count}
+
+
+@functools.cache
+def opencl_shader(device: int | None, precision: str) -> OpenCLShader:
+    """One shader per device and precision per process: programs and buffers are kept."""
+    return OpenCLShader(device, precision)
+
+
+def shade(hits: HitBuffer, inputs: ShadingInputs, options: RenderOptions = RenderOptions()
+          ) -> tuple[Layers, str]:
+    """Shade a hit buffer with the chosen backend; returns the layers and the device name."""
+    if options.backend == "numpy":
+        return shade_reference(hits, inputs), "numpy float64 reference"
+    if options.backend != "opencl":
+        raise ValueError(f"backend must be one of {BACKENDS}, got {options.backend!r}")
+    shader = opencl_shader(options.device, options.precision)
+    return shader.shade(hits, inputs), shader.device_name
+
+
+def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
+           lights: tuple[Light, ...] | None = None) -> RenderResult:
+    """Scene file (or Scene) to shaded layers; `lights` replaces the scene's own."""
+    seconds: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        seconds[stage] = now - clock
+        clock = now
+
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene, options.memory_budget)
+    scene = scene.with_size(options.width, options.height, options.memory_budget)
+    geometry = build_geometry(scene)
+    lap("load")
+    tracer = Tracer(geometry)
+    lap("bvh")
+    hits = trace_primary(tracer, CameraFrame.from_camera(scene.camera, scene.width,
+                                                         scene.height))
+    lap("trace")
+    layers, device = shade(hits, shading_inputs(scene, geometry, lights), options)
+    lap("shade")
+    return RenderResult(scene, geometry, hits, layers, device, seconds)
+
+
+def check_outputs(scene: Scene, *outputs: Path | None) -> None:
+    """Refuse, before rendering, outputs that would overwrite an input or cannot be written."""
+    inputs = {scene.path.resolve()} | {o.mesh.resolve() for o in scene.objects if o.mesh}
+    for out in outputs:
+        if out is None:
+            continue
+        if out.resolve() in inputs:
+            raise SceneError(out, "", "is an input of this render; refusing to overwrite it")
+        folder = out.parent
+        if not folder.is_dir():
+            raise SceneError(out, "", f"cannot be written: no folder {folder}")
+        if not os.access(folder, os.W_OK):
+            raise SceneError(out, "", f"cannot be written: folder {folder} is not writable")
+        if out.is_dir():
+            raise SceneError(out, "", "is a directory")
+
+
+def metadata(result: RenderResult, precision: str) -> dict[str, str]:
+    from . import __version__
+
+    scene = result.scene
+    cam = scene.camera
+    digest = hashlib.sha256(scene.path.read_bytes()).hexdigest() if scene.path.is_file() else ""
+    return {"version": __version__, "scene": str(scene.path), "scene_sha256": digest,
+            "device": result.device, "precision": precision,
+            "camera": f"position={list(cam.position)} look_at={list(cam.look_at)} "
+                      f"up={list(cam.up)} fov={cam.fov}"}
+
+
+def write_outputs(result: RenderResult, exr: Path, png: Path | None = None,
+                  exposure: float = 0.0, precision: str = "fast") -> None:
+    start = time.perf_counter()
+    write_exr(exr, result.layers, metadata(result, precision))
+    if png is not None:
+        write_png(png, result.layers.beauty, exposure)
+    result.seconds["write"] = time.perf_counter() - start

@@ -1,0 +1,123 @@
+"""What both shaders read besides the hit buffer: lights and materials packed into tables.
+
+The tables are float64 and camera-relative; the OpenCL shader casts them to its precision, the
+reference reads them as they are. Their layouts are mirrored in kernels/lights.h and
+kernels/phong.h (the LIGHT_* and MATERIAL_* offsets).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import SceneGeometry
+from .scene import Light, Material, Scene
+
+# One row per light, directional lights first, then point, then spot.
+LIGHT_FIELDS = 16
+L_POSITION, L_DIRECTION, L_COLOR, L_SPECULAR = 0, 3, 6, 9  # xyz or RGB each
+L_INTENSITY, L_INV_RANGE, L_COS_OUTER, L_INV_CONE_WIDTH = 12, 13, 14, 15
+
+# One row per material.
+MATERIAL_FIELDS = 16
+M_DIFFUSE, M_SPECULAR, M_AMBIENT, M_EMISSIVE, M_SHININESS = 0, 3, 6, 9, 12
+
+DISTANCE_FLOOR = 1e-4  # d = max(|L|, 1e-4): no division by zero at a point light
+CONE_WIDTH_FLOOR = 1e-4  # max(cos(inner) - cos(outer), 1e-4): inner = outer stays finite
+KIND_ORDER = ("directional", "point", "spot")
+
+
+@dataclass(frozen=True)
+class LightTable:
+    """The lights as rows of LIGHT_FIELDS float64, grouped by kind in KIND_ORDER."""
+
+    rows: np.ndarray  # (L, LIGHT_FIELDS) float64
+    directional: int
+    point: int
+    spot: int
+
+
+@dataclass(frozen=True)
+class ShadingInputs:
+    geometry: SceneGeometry
+    lights: LightTable
+    materials: np.ndarray  # (M, MATERIAL_FIELDS) float64
+    ambient: np.ndarray  # s_a, (3,) float64
+    background: np.ndarray  # (3,) float64
+
+
+def light_row(light: Light, eye: np.ndarray) -> np.ndarray:
+    row = np.zeros(LIGHT_FIELDS)
+    if light.position is not None:
+        row[L_POSITION:L_POSITION + 3] = np.asarray(light.position) - eye
+    if light.direction is not None:
+        d = np.asarray(light.direction, dtype=np.float64)
+        row[L_DIRECTION:L_DIRECTION + 3] = d / np.linalg.norm(d)
+    row[L_COLOR:L_COLOR + 3] = light.color
+    row[L_SPECULAR:L_SPECULAR + 3] = light.s_s
+    row[L_INTENSITY] = light.intensity
+    row[L_INV_RANGE] = 0.0 if light.range is None else 1.0 / light.range  # 0: no window
+    cos_outer = math.cos(math.radians(light.outer_angle))
+    cos_inner = math.cos(math.radians(light.inner_angle))
+    row[L_COS_OUTER] = cos_outer
+    row[L_INV_CONE_WIDTH] = 1.0 / max(cos_inner - cos_outer, CONE_WIDTH_FLOOR)
+    return row
+
+
+def pack_lights(lights: tuple[Light, ...] | list[Light], eye: np.ndarray) -> LightTable:
+    ordered = sorted(lights, key=lambda light: KIND_ORDER.index(light.kind))
+    rows = np.array([light_row(light, eye) for light in ordered]).reshape(-1, LIGHT_FIELDS)
+    count = {kind: sum(light.kind == kind for light in lights) for kind in KIND_ORDER}
+    return LightTable(rows, count["directional"], count["point"], count["spot"])
+
+
+def pack_materials(materials: tuple[Material, ...]) -> np.ndarray:
+    table = np.zeros((len(materials), MATERIAL_FIELDS))
+    for row, m in zip(table, materials, strict=True):
+        row[M_DIFFUSE:M_DIFFUSE + 3] = m.diffuse
+        row[M_SPECULAR:M_SPECULAR + 3] = m.specular
+        row[M_AMBIENT:M_AMBIENT + 3] = m.m_a
+        row[M_EMISSIVE:M_EMISSIVE + 3] = m.emissive
+        row[M_SHININESS] = m.shininess
+    return table
+
+
+def shading_inputs(scene: Scene, geometry: SceneGeometry,
+                   lights: tuple[Light, ...] | None = None) -> ShadingInputs:
+    """Everything but the hits; `lights` replaces the scene's own (relighting)."""
+    eye = np.asarray(geometry.eye)
+    return ShadingInputs(geometry=geometry,
+                         lights=pack_lights(scene.lights if lights is None else lights, eye),
+                         materials=pack_materials(geometry.materials),
+                         ambient=np.asarray(scene.ambient, dtype=np.float64),
+                         background=np.asarray(scene.background, dtype=np.float64))
+
+
+@dataclass
+class Layers:
+    """A shaded image: the beauty and its four terms, depth and normal; (H, W, C) arrays.
+
+    beauty = emissive + ambient + diffuse + specular where a ray hit, the background (alpha 0)
+    where it missed. depth is the ray distance (+inf on a miss), normal the shading normal.
+    """
+
+    beauty: np.ndarray  # (H, W, 4)
+    diffuse: np.ndarray  # (H, W, 3)
+    specular: np.ndarray
+    ambient: np.ndarray
+    emissive: np.ndarray
+    depth: np.ndarray  # (H, W)
+    normal: np.ndarray  # (H, W, 3)
+
+    TERMS = ("diffuse", "specular", "ambient", "emissive")
+
+    @classmethod
+    def empty(cls, width: int, height: int, dtype: type = np.float32) -> Layers:
+        def rgb() -> np.ndarray:
+            return np.empty((height, width, 3), dtype)
+
+        return cls(beauty=np.empty((height, width, 4), dtype), diffuse=rgb(), specular=rgb(),
+                   ambient=rgb(), emissive=rgb(), depth=np.empty((height, width), dtype),
+                   normal=rgb())
