@@ -11,8 +11,8 @@ try:
 except PackageNotFoundError:  # running from a source tree that was not installed
     __version__ = "0+unknown"
 
-from .render import RenderOptions, RenderResult, render  # noqa: E402
-from .scene import Scene, SceneError, load_scene  # noqa: E402
+from .render import RenderOptions, RenderResult, render
+from .scene import Scene, SceneError, load_scene
 
 __all__ = ["RenderOptions", "RenderResult", "Scene", "SceneError", "__version__", "load_scene",
            "render"]

@@ -132,6 +132,7 @@ class OpenCLShader:
         self.precision = precision
         self._inputs: ShadingInputs | None = None
         self._buffers: dict[str, object] = {}
+        self._kernels: dict[KernelConfig, object] = {}
 
     @property
     def device_name(self) -> str:
@@ -165,8 +166,10 @@ class OpenCLShader:
         self._inputs = inputs
         lights = inputs.lights
         config = KernelConfig(lights.directional, lights.point, lights.spot, self.precision)
-        self._kernel = build_program(self.device_index, "shade.cl",
-                                     tuple(config.options())).shade
+        if config not in self._kernels:
+            program = build_program(self.device_index, "shade.cl", tuple(config.options()))
+            self._kernels[config] = _cl().Kernel(program, "shade")
+        self._kernel = self._kernels[config]
 
     def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None
               ) -> Layers:

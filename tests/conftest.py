@@ -1,0 +1,60 @@
+"""Shared helpers: scenes from TOML text, traced once, shaded by any backend."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from phongcast.camera import CameraFrame
+from phongcast.geometry import SceneGeometry, build_geometry
+from phongcast.hits import HitBuffer, Tracer, trace_primary
+from phongcast.reference import shade_reference
+from phongcast.render import opencl_shader
+from phongcast.scene import Scene, load_scene
+from phongcast.shading import Layers, ShadingInputs, shading_inputs
+
+REPO = Path(__file__).resolve().parent.parent
+SCENES = REPO / "scenes"
+PHONGCAST = Path(sys.executable).parent / "phongcast"  # the installed CLI of this venv
+
+
+def write_scene(directory: Path, text: str, name: str = "scene.toml") -> Path:
+    path = directory / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+@dataclass
+class Traced:
+    """A scene traced once: the hit buffer and everything shading reads."""
+
+    scene: Scene
+    geometry: SceneGeometry
+    hits: HitBuffer
+    inputs: ShadingInputs
+
+    def shade(self, backend: str, precision: str = "fast") -> Layers:
+        if backend == "numpy":
+            return shade_reference(self.hits, self.inputs)
+        return opencl_shader(None, precision).shade(self.hits, self.inputs)
+
+
+def trace_scene(scene: Scene | Path, width: int | None = None, height: int | None = None
+                ) -> Traced:
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    scene = scene.with_size(width, height)
+    geometry = build_geometry(scene)
+    hits = trace_primary(Tracer(geometry),
+                         CameraFrame.from_camera(scene.camera, scene.width, scene.height))
+    return Traced(scene, geometry, hits, shading_inputs(scene, geometry))
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    """write a scene from TOML text into tmp_path and return its path"""
+    return lambda text, name="scene.toml": write_scene(tmp_path, text, name)

@@ -1,0 +1,69 @@
+"""The command line end to end, as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import OpenEXR
+import pytest
+from conftest import PHONGCAST, SCENES
+
+
+def run(*args, cwd=None):
+    return subprocess.run([str(PHONGCAST), *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+def test_render_with_stats(tmp_path):
+    exr, png = tmp_path / "lights.exr", tmp_path / "lights.png"
+    done = run("render", SCENES / "lights.toml", "-o", exr, "--png", png, "--stats",
+               "--width", 160, "--height", 120)
+    assert done.returncode == 0, done.stderr
+    stats = json.loads(done.stdout.strip().splitlines()[-1])
+    for stage in ("load", "bvh", "trace", "shade", "write"):
+        assert isinstance(stats[stage], float) and stats[stage] >= 0
+    assert stats["width"] == 160 and stats["height"] == 120
+    assert "pthread" in stats["device"] or "Portable" in stats["device"]
+    assert exr.stat().st_size > 0 and png.stat().st_size > 0
+    with OpenEXR.File(str(exr)) as f:
+        assert f.channels()["RGBA"].pixels.shape == (120, 160, 4)
+
+
+def test_render_says_where_files_went(tmp_path):
+    exr = tmp_path / "a.exr"
+    done = run("render", SCENES / "terms.toml", "-o", exr, "--width", 32, "--height", 24,
+               "--backend", "numpy")
+    assert done.returncode == 0, done.stderr
+    assert str(exr) in done.stdout
+
+
+def test_devices_lists_and_marks_one():
+    done = run("devices")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert sum(line.startswith("*") for line in lines) == 1
+    assert any("Portable Computing Language" in line for line in lines)
+
+
+@pytest.mark.parametrize("command", [[], ["render"], ["devices"]])
+def test_help_everywhere(command):
+    done = run(*command, "--help")
+    assert done.returncode == 0
+    assert "usage: phongcast" in done.stdout
+    if command:
+        assert "example:" in done.stdout
+
+
+def test_bad_scene_is_one_line_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[camera]\nposition = [0, 0, 5]\n[[lights]]\ntype = 'spot'\n"
+                   "position = [0, 1, 0]\ndirection = [0, -1, 0]\n"
+                   "inner_angle = 30\nouter_angle = 20\n")
+    out = tmp_path / "x.exr"
+    done = run("render", bad, "-o", out)
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert "lights[0].outer_angle" in done.stderr and "inner_angle (30)" in done.stderr
+    assert not out.exists()
