@@ -2,36 +2,31 @@
 #ifndef PHONGCAST_GEOMETRY_H
 #define PHONGCAST_GEOMETRY_H
 
-#include "real.h"
+#include "vec3.h"
 
 typedef struct {
-    real3 p;  // position, camera-relative (the eye is the origin)
-    real3 n;  // unit shading normal, facing the viewer's side
-    real3 v;  // unit vector to the viewer
+    vec3 p;  // position, camera-relative (the eye is the origin)
+    vec3 n;  // unit shading normal, on the viewer's side
+    vec3 v;  // unit vector to the viewer
 } Surface;
 
-// x / |x|, and 0 for a zero vector instead of NaN.
-inline real3 safe_normalize(real3 x) {
-    real len2 = dot(x, x);
-    return len2 > R(0) ? x * rsqrt(len2) : (real3)(R(0));
-}
-
 // p = (1 - u - v) p0 + u p1 + v p2 (Embree's convention).
-inline real3 position_from_barycentrics(real3 p0, real3 p1, real3 p2, real u, real v) {
-    return (R(1) - u - v) * p0 + u * p1 + v * p2;
+inline vec3 position_from_barycentrics(vec3 p0, vec3 p1, vec3 p2, realv u, realv v) {
+    return v3_add(v3_add(v3_scale(p0, R(1) - u - v), v3_scale(p1, u)), v3_scale(p2, v));
 }
 
-// The vertex normals blended with the same weights, normalized; where they cancel (a zero
-// sum), the geometric normal stands in.
-inline real3 interpolate_normal(real3 n0, real3 n1, real3 n2, real u, real v, real3 ng_unit) {
-    real3 n = (R(1) - u - v) * n0 + u * n1 + v * n2;
-    real len2 = dot(n, n);
-    return len2 > R(0) ? n * rsqrt(len2) : ng_unit;
+// The vertex normals blended with the same weights and normalized; where they cancel (a
+// zero sum), the unit geometric normal stands in.
+inline vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng_unit) {
+    vec3 n = position_from_barycentrics(n0, n1, n2, u, v);
+    realv len2 = v3_dot(n, n);
+    return v3_pick(len2 > R(0), v3_scale(n, rsqrt(len2)), ng_unit);
 }
 
-// Two-sided lighting: a back face seen by the viewer is lit as its front.
-inline real3 face_forward(real3 n, real3 ng, real3 v) {
-    return dot(ng, v) < R(0) ? -n : n;
+// Two-sided lighting: where the viewer sees the back of the triangle (ng.v < 0), the normal
+// is turned to face the viewer, so the back is lit as a front.
+inline vec3 face_forward(vec3 n, vec3 ng, vec3 view) {
+    return v3_pick(v3_dot(ng, view) < R(0), v3_neg(n), n);
 }
 
 #endif

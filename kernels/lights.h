@@ -1,9 +1,9 @@
-// The incident light at a point from each kind of light, read from the packed light table
-// (layout: pyhost/phongcast/shading.py, LIGHT_*).
+// The light arriving at a point from each kind of light, read from the packed light table
+// (one row of LIGHT_FIELDS reals per light; layout in pyhost/phongcast/shading.py).
 #ifndef PHONGCAST_LIGHTS_H
 #define PHONGCAST_LIGHTS_H
 
-#include "real.h"
+#include "vec3.h"
 
 #define LIGHT_FIELDS 16
 #define L_POSITION 0
@@ -17,59 +17,61 @@
 #define DISTANCE_FLOOR R(1e-4)
 
 typedef struct {
-    real3 l;    // unit vector towards the light (0 when the light sits on the point)
-    real att;   // intensity x falloff x cone
-    real3 s_d;  // diffuse colour of the light
-    real3 s_s;  // specular colour of the light
+    vec3 l;     // unit vector towards the light (0 where the light sits on the point)
+    realv att;  // intensity x falloff x cone
+    vec3 s_d;   // the light's diffuse colour
+    vec3 s_s;   // the light's specular colour
 } IncidentLight;
 
-// w(d) = clamp(1 - (d/range)^4, 0, 1)^2: smooth, 0 at the range; 1 without a range
-// (inv_range = 0).
-inline real distance_window(real d, real inv_range) {
-    real x = d * inv_range;
-    real x2 = x * x;
-    real w = clamp(R(1) - x2 * x2, R(0), R(1));
+#define row_vec3(row, offset) v3_uniform((row)[(offset)], (row)[(offset) + 1], (row)[(offset) + 2])
+
+// w(d) = clamp(1 - (d/range)^4, 0, 1)^2: smooth, 0 from the range on; 1 without a range
+// (the host stores inv_range = 0).
+inline realv distance_window(realv d, real inv_range) {
+    realv x = d * inv_range;
+    realv x2 = x * x;
+    realv w = fmax(R(1) - x2 * x2, R(0));  // x >= 0, so 1 - x^4 <= 1
     return w * w;
 }
 
-// 1 / d^2 with d already floored at DISTANCE_FLOOR.
-inline real inverse_square(real d) {
+// 1 / d^2, d already floored at DISTANCE_FLOOR.
+inline realv inverse_square(realv d) {
     return R(1) / (d * d);
 }
 
-// clamp((cd - cos(outer)) / max(cos(inner) - cos(outer), 1e-4), 0, 1)^2; the host passes
-// the reciprocal of the floored width.
-inline real spot_cone(real cd, real cos_outer, real inv_width) {
-    real c = clamp((cd - cos_outer) * inv_width, R(0), R(1));
+// clamp((cd - cos(outer)) / max(cos(inner) - cos(outer), 1e-4), 0, 1)^2; the host stores the
+// reciprocal of the floored width.
+inline realv spot_cone(realv cd, real cos_outer, real inv_width) {
+    realv c = fmin(fmax((cd - cos_outer) * inv_width, R(0)), R(1));
     return c * c;
 }
 
-inline IncidentLight light_colors(__constant const real *row, real att) {
+inline IncidentLight light_colors(__constant const real *row) {
     IncidentLight in;
-    in.att = att;
-    in.s_d = load_real3(row, L_COLOR);
-    in.s_s = load_real3(row, L_SPECULAR);
+    in.s_d = row_vec3(row, L_COLOR);
+    in.s_s = row_vec3(row, L_SPECULAR);
     return in;
 }
 
 inline IncidentLight directional_light(__constant const real *row) {
-    IncidentLight in = light_colors(row, row[L_INTENSITY]);
-    in.l = -load_real3(row, L_DIRECTION);  // the host stores a unit travel direction
+    IncidentLight in = light_colors(row);
+    in.l = v3_neg(row_vec3(row, L_DIRECTION));  // the host stores the unit travel direction
+    in.att = (realv)(row[L_INTENSITY]);
     return in;
 }
 
-inline IncidentLight point_light(__constant const real *row, real3 p) {
-    real3 L = load_real3(row, L_POSITION) - p;
-    real d = fmax(length(L), DISTANCE_FLOOR);
-    IncidentLight in = light_colors(
-        row, row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d));
-    in.l = L / d;
+inline IncidentLight point_light(__constant const real *row, vec3 p) {
+    IncidentLight in = light_colors(row);
+    vec3 to_light = v3_sub(row_vec3(row, L_POSITION), p);
+    realv d = fmax(sqrt(v3_dot(to_light, to_light)), DISTANCE_FLOOR);
+    in.l = v3_scale(to_light, R(1) / d);
+    in.att = row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d);
     return in;
 }
 
-inline IncidentLight spot_light(__constant const real *row, real3 p) {
+inline IncidentLight spot_light(__constant const real *row, vec3 p) {
     IncidentLight in = point_light(row, p);
-    real cd = dot(load_real3(row, L_DIRECTION), -in.l);
+    realv cd = v3_dot(row_vec3(row, L_DIRECTION), v3_neg(in.l));
     in.att *= spot_cone(cd, row[L_COS_OUTER], row[L_INV_CONE_WIDTH]);
     return in;
 }

@@ -1,24 +1,53 @@
-// The shading precision, chosen when the program is built.
-//   fast:     float32 throughout.
-//   accurate: float64 from the moment the float32 inputs are read, so that the rounding of
-//             r.v near 1, amplified sh times by the power, stays below the 1e-5 contract.
+// The shading precision and the vector width, chosen when the program is built.
+//
+//   PHONG_ACCURATE 0 (fast):     float32 throughout.
+//   PHONG_ACCURATE 1 (accurate): float64 from the moment the float32 inputs are read, so
+//                                that the rounding of r.v near 1, amplified sh times by the
+//                                power, stays below the 1e-5 contract.
+//   VW: pixels per work-item. Every value below is a vector of VW lanes, one pixel a lane
+//       (structure of arrays): PoCL's work-item vectorizer does not vectorize this kernel on
+//       its own, so the code says it explicitly.
 #ifndef PHONGCAST_REAL_H
 #define PHONGCAST_REAL_H
 
+#ifndef VW
+#define VW 16
+#endif
+#define PC_CAT_(a, b) a##b
+#define PC_CAT(a, b) PC_CAT_(a, b)
+
 #if PHONG_ACCURATE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
-typedef double real;
-typedef double3 real3;
-#define convert_real3 convert_double3
+#define PC_REAL double
+#define PC_MASK long  // the integer type of a comparison's lanes
 #else
-typedef float real;
-typedef float3 real3;
-#define convert_real3 convert_float3
+#define PC_REAL float
+#define PC_MASK int
 #endif
+
+typedef PC_REAL real;
+typedef PC_CAT(PC_REAL, VW) realv;
+typedef PC_CAT(PC_MASK, VW) maskv;  // lanes all ones (true) or zero (false)
+typedef PC_CAT(int, VW) intv;
+typedef PC_CAT(float, VW) floatv;
+typedef PC_CAT(PC_REAL, 3) real3;  // one pixel's xyz or RGB
+#define convert_realv PC_CAT(convert_, PC_CAT(PC_REAL, VW))
+#define convert_floatv PC_CAT(convert_float, VW)
+#define convert_real3 PC_CAT(convert_, PC_CAT(PC_REAL, 3))
+#define convert_maskv PC_CAT(convert_, PC_CAT(PC_MASK, VW))
+#define vloadw PC_CAT(vload, VW)
+#define vstorew PC_CAT(vstore, VW)
 
 #define R(x) ((real)(x))  // a literal in the shading precision
 
-// Reads three consecutive reals of a packed table.
-#define load_real3(table, offset) ((real3)((table)[(offset)], (table)[(offset) + 1], (table)[(offset) + 2]))
+// Lane access for gathers: OpenCL vectors cannot be indexed by a variable.
+typedef union { realv v; real s[VW]; } real_lanes;
+typedef union { intv v; int s[VW]; } int_lanes;
+typedef union { floatv v; float s[VW]; } float_lanes;
+
+// c ? a : b, lane by lane.
+inline realv pick(maskv c, realv a, realv b) {
+    return select(b, a, c);
+}
 
 #endif

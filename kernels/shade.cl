@@ -1,15 +1,15 @@
-// Phong shading of primary hits: one work-item per pixel.
+// Phong shading of primary hits: one work-item shades a block of VW consecutive pixels.
 //
 // Built for one scene configuration: N_DIRECTIONAL, N_POINT and N_SPOT are compile-time
 // constants (the light loops unroll, a kind the scene lacks compiles to nothing), and
-// PHONG_ACCURATE picks the precision (real.h).
+// PHONG_ACCURATE and VW pick the precision and the vector width (real.h).
 //
-// Inputs: the hit buffer (pyhost/phongcast/hits.py: t, prim, u, v per pixel), the mesh
-// (float3 positions and normals, int3 faces, a material per face) and the packed tables.
-// Outputs: RGBA beauty, the four terms as RGB, depth and the shading normal.
+// Inputs: the hit buffer, the mesh (float xyz positions and normals, int triangles, a
+// material per triangle) and the packed material, light and environment tables.
+// Outputs: planar layers of n floats a channel: beauty RGBA, the four terms RGB, depth, normal.
 
-#include "real.h"
-#include "geometry.h"
+#include "hits.h"
+#include "layers.h"
 #include "lights.h"
 #include "phong.h"
 
@@ -17,28 +17,24 @@
 #error "N_DIRECTIONAL, N_POINT and N_SPOT must be defined when the program is built"
 #endif
 
-inline real3 load_vertex(__global const float *array, int index) {
-    return convert_real3(vload3(index, array));
+inline DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m) {
+    DirectLight acc = {v3_uniform(R(0), R(0), R(0)), v3_uniform(R(0), R(0), R(0))};
+    __constant const real *point = lights + N_DIRECTIONAL * LIGHT_FIELDS;
+    __constant const real *spot = point + N_POINT * LIGHT_FIELDS;
+#pragma unroll
+    for (int k = 0; k < N_DIRECTIONAL; ++k)
+        add_light(directional_light(lights + k * LIGHT_FIELDS), s, m, &acc);
+#pragma unroll
+    for (int k = 0; k < N_POINT; ++k)
+        add_light(point_light(point + k * LIGHT_FIELDS, s.p), s, m, &acc);
+#pragma unroll
+    for (int k = 0; k < N_SPOT; ++k)
+        add_light(spot_light(spot + k * LIGHT_FIELDS, s.p), s, m, &acc);
+    return acc;
 }
 
-// Position, normal and view vector at the hit on triangle `prim`.
-inline Surface surface_at(__global const float *positions, __global const float *normals,
-                          __global const int *faces, int prim, real u, real v) {
-    int3 f = vload3(prim, faces);
-    real3 p0 = load_vertex(positions, f.x);
-    real3 p1 = load_vertex(positions, f.y);
-    real3 p2 = load_vertex(positions, f.z);
-    real3 ng = cross(p1 - p0, p2 - p0);
-    Surface s;
-    s.p = position_from_barycentrics(p0, p1, p2, u, v);
-    s.v = safe_normalize(-s.p);  // the eye is the origin
-    real3 n = interpolate_normal(load_vertex(normals, f.x), load_vertex(normals, f.y),
-                                 load_vertex(normals, f.z), u, v, safe_normalize(ng));
-    s.n = face_forward(n, ng, s.v);
-    return s;
-}
-
-__kernel void shade(__global const float *hit_t, __global const int *hit_prim,
+__kernel void shade(const int n,  // pixels
+                    __global const float *hit_t, __global const int *hit_prim,
                     __global const float *hit_u, __global const float *hit_v,
                     __global const float *positions, __global const float *normals,
                     __global const int *faces, __global const int *face_material,
@@ -48,42 +44,35 @@ __kernel void shade(__global const float *hit_t, __global const int *hit_prim,
                     __global float *out_specular, __global float *out_ambient,
                     __global float *out_emissive, __global float *out_depth,
                     __global float *out_normal) {
-    const int i = get_global_id(0);
-    const int prim = hit_prim[i];
-    if (prim < 0) {
-        real3 background = load_real3(environment, 3);
-        vstore4((float4)(convert_float3(background), 0.0f), i, beauty);
-        vstore3((float3)(0.0f), i, out_diffuse);
-        vstore3((float3)(0.0f), i, out_specular);
-        vstore3((float3)(0.0f), i, out_ambient);
-        vstore3((float3)(0.0f), i, out_emissive);
-        vstore3((float3)(0.0f), i, out_normal);
-        out_depth[i] = INFINITY;
-        return;
+    const int base = get_global_id(0) * VW;
+    int_lanes prim = {load_prims(hit_prim, base, n)};
+    maskv hit = convert_maskv(prim.v >= 0);
+    vec3 background = row_vec3(environment, 3);
+    vec3 zero = v3_uniform(R(0), R(0), R(0));
+
+    vec3 color = background, diffuse = zero, specular = zero, ambient = zero, emissive = zero;
+    vec3 normal = zero;
+    if (any(hit)) {
+        realv u = convert_realv(load_floats(hit_u, base, n));
+        realv v = convert_realv(load_floats(hit_v, base, n));
+        Surface s = surface_at(positions, normals, faces, prim, u, v);
+        PhongMaterial m = material_at(materials, face_material, prim);
+        DirectLight direct = direct_light(lights, s, m);
+        ambient = v3_pick(hit, v3_mul(row_vec3(environment, 0), m.m_a), zero);  // s_a * m_a
+        emissive = v3_pick(hit, m.m_e, zero);
+        diffuse = v3_pick(hit, direct.diffuse, zero);
+        specular = v3_pick(hit, direct.specular, zero);
+        normal = v3_pick(hit, s.n, zero);
+        color = v3_pick(hit, v3_add(v3_add(emissive, ambient), v3_add(diffuse, specular)),
+                        background);
     }
-    Surface s = surface_at(positions, normals, faces, prim, (real)hit_u[i], (real)hit_v[i]);
-    PhongMaterial m = load_material(materials, face_material[prim]);
-
-    DirectLight direct = {(real3)(R(0)), (real3)(R(0))};
-    const int point0 = N_DIRECTIONAL * LIGHT_FIELDS;
-    const int spot0 = (N_DIRECTIONAL + N_POINT) * LIGHT_FIELDS;
-#pragma unroll
-    for (int k = 0; k < N_DIRECTIONAL; ++k)
-        add_light(directional_light(lights + k * LIGHT_FIELDS), s, m, &direct);
-#pragma unroll
-    for (int k = 0; k < N_POINT; ++k)
-        add_light(point_light(lights + point0 + k * LIGHT_FIELDS, s.p), s, m, &direct);
-#pragma unroll
-    for (int k = 0; k < N_SPOT; ++k)
-        add_light(spot_light(lights + spot0 + k * LIGHT_FIELDS, s.p), s, m, &direct);
-
-    real3 ambient = load_real3(environment, 0) * m.m_a;  // s_a * m_a
-    real3 color = m.m_e + ambient + direct.diffuse + direct.specular;
-    vstore4((float4)(convert_float3(color), 1.0f), i, beauty);
-    vstore3(convert_float3(direct.diffuse), i, out_diffuse);
-    vstore3(convert_float3(direct.specular), i, out_specular);
-    vstore3(convert_float3(ambient), i, out_ambient);
-    vstore3(convert_float3(m.m_e), i, out_emissive);
-    vstore3(convert_float3(s.n), i, out_normal);
-    out_depth[i] = hit_t[i];
+    store_vec3(beauty, base, n, color);
+    store_plane(beauty + 3 * n, base, n, pick(hit, (realv)(R(1)), (realv)(R(0))));  // alpha
+    store_vec3(out_diffuse, base, n, diffuse);
+    store_vec3(out_specular, base, n, specular);
+    store_vec3(out_ambient, base, n, ambient);
+    store_vec3(out_emissive, base, n, emissive);
+    store_vec3(out_normal, base, n, normal);
+    // the hit buffer's t is +inf on a miss already
+    store_plane(out_depth, base, n, convert_realv(load_floats(hit_t, base, n)));
 }

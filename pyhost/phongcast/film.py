@@ -33,12 +33,13 @@ def atomic_path(path: Path) -> Iterator[Path]:
 def exr_channels(layers: Layers) -> dict[str, np.ndarray]:
     """The EXR channels: beauty as R, G, B, A; each term as a layer `name.R/G/B`; depth `Z`;
     the shading normal as `N.X/Y/Z`."""
-    channels = {c: layers.beauty[..., i] for i, c in enumerate("RGBA")}
+    planes = layers.planes
+    channels = {c: planes["beauty"][i] for i, c in enumerate("RGBA")}
     for term in Layers.TERMS:
-        image = getattr(layers, term)
-        channels |= {f"{term}.{c}": image[..., i] for i, c in enumerate("RGB")}
-    channels["Z"] = layers.depth
-    channels |= {f"N.{c}": layers.normal[..., i] for i, c in enumerate("XYZ")}
+        channels |= {f"{term}.{c}": planes[term][i] for i, c in enumerate("RGB")}
+    channels["Z"] = planes["depth"][0]
+    channels |= {f"N.{c}": planes["normal"][i] for i, c in enumerate("XYZ")}
+    # planes are contiguous float32 already: this copies nothing for the OpenCL layers
     return {name: np.ascontiguousarray(a, dtype=np.float32) for name, a in channels.items()}
 
 

@@ -20,6 +20,9 @@ from .shading import Layers, ShadingInputs
 
 KERNEL_DIR = Path(__file__).parent / "kernels"
 PRECISIONS = ("fast", "accurate")
+# Work-items per work-group, set explicitly: left to PoCL, large images got work-groups whose
+# private data overflowed a thread's stack in the float64 kernel (a segmentation fault).
+WORK_GROUP = 16
 OUTPUTS = ("beauty", "diffuse", "specular", "ambient", "emissive", "depth", "normal")
 
 
@@ -100,7 +103,12 @@ class KernelConfig:
         return [f"-DN_DIRECTIONAL={self.directional}", f"-DN_POINT={self.point}",
                 f"-DN_SPOT={self.spot}",
                 f"-DPHONG_ACCURATE={int(self.precision == 'accurate')}",
-                f"-I{KERNEL_DIR}"]
+                f"-DVW={self.vector_width}", f"-I{KERNEL_DIR}"]
+
+    @property
+    def vector_width(self) -> int:
+        """Pixels per work-item: one 512-bit vector of the precision's floats."""
+        return 8 if self.precision == "accurate" else 16
 
 
 @functools.cache
@@ -170,6 +178,7 @@ class OpenCLShader:
             program = build_program(self.device_index, "shade.cl", tuple(config.options()))
             self._kernels[config] = _cl().Kernel(program, "shade")
         self._kernel = self._kernels[config]
+        self._vector_width = config.vector_width
 
     def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None
               ) -> Layers:
@@ -178,16 +187,20 @@ class OpenCLShader:
         self._bind(inputs)
         layers = out if out is not None else Layers.empty(hits.width, hits.height)
         ins = [self._wrap(a) for a in (hits.t, hits.prim, hits.u, hits.v)]
-        outs = [self._wrap(getattr(layers, name), writable=True) for name in OUTPUTS]
+        outs = [self._wrap(layers.planes[name], writable=True) for name in OUTPUTS]
         b = self._buffers
-        self._kernel(self.queue, (hits.pixels,), None, *ins, b["positions"], b["normals"],
+        blocks = -(-hits.pixels // self._vector_width)  # a work-item per block of pixels
+        groups = -(-blocks // WORK_GROUP)  # the kernel skips the blocks past the image
+        self._kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,), np.int32(hits.pixels),
+                     *ins,
+                     b["positions"], b["normals"],
                      b["faces"], b["face_material"], b["materials"], b["lights"],
                      b["environment"], *outs)
         # Mapping hands the results back to the host: with USE_HOST_PTR on a CPU device it
         # is the host array itself, no copy.
         for buf, name in zip(outs, OUTPUTS, strict=True):
             mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0,
-                                              getattr(layers, name).shape, np.float32)
+                                              layers.planes[name].shape, np.float32)
             mapped.base.release()
         self.queue.finish()
         return layers

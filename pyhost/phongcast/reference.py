@@ -112,11 +112,10 @@ def shade_reference(hits: HitBuffer, inputs: ShadingInputs, *, gate_specular: bo
     faces turned away from the light), kept to show that failure; `dtype=np.float32` is the
     single-precision NumPy variant the benchmarks chart."""
     layers = Layers.empty(hits.width, hits.height, dtype)
-    flat = {name: getattr(layers, name).reshape(hits.pixels, -1) for name in
-            ("beauty", "diffuse", "specular", "ambient", "emissive", "normal", "depth")}
-    for array in flat.values():
-        array[:] = 0
-    flat["beauty"][:, :3] = inputs.background
+    flat = {name: layers.flat(name) for name in Layers.CHANNELS}
+    for planes in flat.values():
+        planes[:] = 0
+    flat["beauty"][:3] = inputs.background[:, None]
     flat["depth"][:] = np.inf
 
     pixels = np.flatnonzero(hits.prim >= 0)
@@ -124,11 +123,11 @@ def shade_reference(hits: HitBuffer, inputs: ShadingInputs, *, gate_specular: bo
         idx = pixels[start:start + CHUNK]
         terms, n = _shade_hits(hits, inputs, idx, gate_specular, dtype)
         for name, value in terms.items():
-            flat[name][idx] = value
-        flat["beauty"][idx, :3] = sum(terms.values())
-        flat["beauty"][idx, 3] = 1
-        flat["normal"][idx] = n
-        flat["depth"][idx, 0] = hits.t[idx]
+            flat[name][:, idx] = value.T
+        flat["beauty"][:3, idx] = sum(terms.values()).T
+        flat["beauty"][3, idx] = 1
+        flat["normal"][:, idx] = n.T
+        flat["depth"][0, idx] = hits.t[idx]
     return layers
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -95,29 +96,49 @@ def shading_inputs(scene: Scene, geometry: SceneGeometry,
                          background=np.asarray(scene.background, dtype=np.float64))
 
 
+class _PixelView:
+    """A layer as (H, W, C) (depth: (H, W)): a view of its planes, no copy."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, layers: Layers, owner: type) -> np.ndarray:
+        planes = layers.planes[self.name]
+        return planes[0] if self.name == "depth" else np.moveaxis(planes, 0, -1)
+
+
 @dataclass
 class Layers:
-    """A shaded image: the beauty and its four terms, depth and normal; (H, W, C) arrays.
+    """A shaded image: the beauty and its four terms, depth and normal.
 
     beauty = emissive + ambient + diffuse + specular where a ray hit, the background (alpha 0)
     where it missed. depth is the ray distance (+inf on a miss), normal the shading normal.
+
+    Each layer is stored planar, `planes[name]` of shape (C, H, W): one contiguous plane per
+    channel, as the kernel writes it and as the EXR stores it. The attributes `beauty`,
+    `diffuse`, ... are (H, W, C) views of the planes, for pixel-major indexing.
     """
 
-    beauty: np.ndarray  # (H, W, 4)
-    diffuse: np.ndarray  # (H, W, 3)
-    specular: np.ndarray
-    ambient: np.ndarray
-    emissive: np.ndarray
-    depth: np.ndarray  # (H, W)
-    normal: np.ndarray  # (H, W, 3)
+    planes: dict[str, np.ndarray]
 
-    TERMS = ("diffuse", "specular", "ambient", "emissive")
+    CHANNELS: ClassVar[dict[str, int]] = {"beauty": 4, "diffuse": 3, "specular": 3,
+                                          "ambient": 3, "emissive": 3, "depth": 1, "normal": 3}
+    TERMS: ClassVar[tuple[str, ...]] = ("diffuse", "specular", "ambient", "emissive")
+
+    beauty = _PixelView()
+    diffuse = _PixelView()
+    specular = _PixelView()
+    ambient = _PixelView()
+    emissive = _PixelView()
+    depth = _PixelView()
+    normal = _PixelView()
 
     @classmethod
     def empty(cls, width: int, height: int, dtype: type = np.float32) -> Layers:
-        def rgb() -> np.ndarray:
-            return np.empty((height, width, 3), dtype)
+        return cls({name: np.empty((c, height, width), dtype)
+                    for name, c in cls.CHANNELS.items()})
 
-        return cls(beauty=np.empty((height, width, 4), dtype), diffuse=rgb(), specular=rgb(),
-                   ambient=rgb(), emissive=rgb(), depth=np.empty((height, width), dtype),
-                   normal=rgb())
+    def flat(self, name: str) -> np.ndarray:
+        """The planes of one layer as (C, H*W), a view."""
+        planes = self.planes[name]
+        return planes.reshape(len(planes), -1)

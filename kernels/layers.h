@@ -1,0 +1,27 @@
+// Writing a block of VW pixels into the output layers. Layers are planar, one plane of
+// width*height floats per channel (pyhost/phongcast/shading.py, Layers): each lane vector is
+// one contiguous store, and each EXR channel is one plane, written without reshuffling.
+#ifndef PHONGCAST_LAYERS_H
+#define PHONGCAST_LAYERS_H
+
+#include "vec3.h"
+
+inline void store_plane(__global float *plane, int base, int n, realv value) {
+    floatv x = convert_floatv(value);
+    if (base + VW <= n) {
+        vstorew(x, 0, plane + base);
+        return;
+    }
+    float_lanes lanes = {x};
+    for (int k = 0; k < VW && base + k < n; ++k)
+        plane[base + k] = lanes.s[k];
+}
+
+// Three planes of n floats from `planes`: R, G, B (or X, Y, Z).
+inline void store_vec3(__global float *planes, int base, int n, vec3 value) {
+    store_plane(planes, base, n, value.x);
+    store_plane(planes + n, base, n, value.y);
+    store_plane(planes + 2 * n, base, n, value.z);
+}
+
+#endif
