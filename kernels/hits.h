@@ -47,27 +47,46 @@ inline vec3 lanes_vec3(vec3_lanes a) {
     return v3(a.x.v, a.y.v, a.z.v);
 }
 
-// Position, normal and view vector at each lane's hit; misses read triangle 0, and their
-// results are discarded by the caller.
-inline Surface surface_at(__global const float *positions, __global const float *normals,
-                          __global const int *faces, int_lanes prim, realv u, realv v) {
-    vec3_lanes p0, p1, p2, n0, n1, n2;
+// The three corners' positions and normals of each lane's triangle. A block inside one large
+// triangle (a floor, a wall: the common case) reads them once; misses read triangle 0.
+inline void gather_triangles(__global const float *positions, __global const float *normals,
+                             __global const int *faces, int_lanes prim, vec3 *p, vec3 *nv) {
+    if (all(prim.v == (intv)(prim.s[0]))) {
+        int3 f = vload3(max(prim.s[0], 0), faces);
+        int corner[3] = {f.x, f.y, f.z};
+        for (int c = 0; c < 3; ++c) {
+            real3 a = convert_real3(vload3(corner[c], positions));
+            real3 b = convert_real3(vload3(corner[c], normals));
+            p[c] = v3_uniform(a.x, a.y, a.z);
+            nv[c] = v3_uniform(b.x, b.y, b.z);
+        }
+        return;
+    }
+    vec3_lanes pl[3], nl[3];
     for (int k = 0; k < VW; ++k) {
         int3 f = vload3(max(prim.s[k], 0), faces);
-        set_lane(&p0, k, convert_real3(vload3(f.x, positions)));
-        set_lane(&p1, k, convert_real3(vload3(f.y, positions)));
-        set_lane(&p2, k, convert_real3(vload3(f.z, positions)));
-        set_lane(&n0, k, convert_real3(vload3(f.x, normals)));
-        set_lane(&n1, k, convert_real3(vload3(f.y, normals)));
-        set_lane(&n2, k, convert_real3(vload3(f.z, normals)));
+        int corner[3] = {f.x, f.y, f.z};
+        for (int c = 0; c < 3; ++c) {
+            set_lane(&pl[c], k, convert_real3(vload3(corner[c], positions)));
+            set_lane(&nl[c], k, convert_real3(vload3(corner[c], normals)));
+        }
     }
-    vec3 a = lanes_vec3(p0), b = lanes_vec3(p1), c = lanes_vec3(p2);
-    vec3 ng = v3_cross(v3_sub(b, a), v3_sub(c, a));
+    for (int c = 0; c < 3; ++c) {
+        p[c] = lanes_vec3(pl[c]);
+        nv[c] = lanes_vec3(nl[c]);
+    }
+}
+
+// Position, normal and view vector at each lane's hit.
+inline Surface surface_at(__global const float *positions, __global const float *normals,
+                          __global const int *faces, int_lanes prim, realv u, realv v) {
+    vec3 p[3], nv[3];
+    gather_triangles(positions, normals, faces, prim, p, nv);
+    vec3 ng = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
     Surface s;
-    s.p = position_from_barycentrics(a, b, c, u, v);
+    s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
     s.v = v3_safe_normalize(v3_neg(s.p));  // the eye is the origin
-    vec3 n = interpolate_normal(lanes_vec3(n0), lanes_vec3(n1), lanes_vec3(n2), u, v,
-                                v3_safe_normalize(ng));
+    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, v3_safe_normalize(ng));
     s.n = face_forward(n, ng, s.v);
     return s;
 }
