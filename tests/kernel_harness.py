@@ -15,8 +15,9 @@ import functools
 from pathlib import Path
 
 import numpy as np
-import phongcast.opencl as ocl
 import pyopencl as cl
+
+import phongcast.opencl as ocl
 
 KERNEL_DIR = Path(ocl.__file__).parent / "kernels"
 VW = {"fast": 16, "accurate": 8}

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SCENES, trace_scene
 
+from conftest import SCENES, trace_scene
 from phongcast.accuracy import (
     ACCURATE_TOLERANCE,
     contract_error,

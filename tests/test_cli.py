@@ -7,6 +7,7 @@ import subprocess
 
 import OpenEXR
 import pytest
+
 from conftest import PHONGCAST, SCENES
 
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+
 from conftest import trace_scene
 
 H = 5.0  # camera height

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from kernel_harness import rounded, run
 from phongcast import reference as ref
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import OpenEXR
 import pytest
-from conftest import SCENES
 from PIL import Image
 
+from conftest import SCENES
 from phongcast.render import RenderOptions, render, write_outputs
 
 TERMS = ("diffuse", "specular", "ambient", "emissive")
@@ -51,11 +51,14 @@ def test_exr_layers_add_up_to_beauty(written):
 
 
 def test_exr_depth_and_normal(written):
-    result, exr, _ = written
+    _, exr, _ = written
     _, ch = read_exr(exr)
     miss = ch["A"] == 0
     assert np.isposinf(ch["Z"][miss]).all()
-    assert np.isfinite(ch["Z"][~miss]).all()
+    # terms.toml: the eye 4 from the centre of a unit sphere sees its near half: from 3 (the
+    # nearest point; the icosphere's facets lie up to 2e-4 inside) to less than 4
+    z = ch["Z"][~miss]
+    assert 3.0 - 1e-6 <= z.min() <= 3.0 + 1e-3 and z.max() < 4.0
     length = np.sqrt(sum(ch[f"N.{c}"].astype(np.float64) ** 2 for c in "XYZ"))
     np.testing.assert_allclose(length[~miss], 1, atol=1e-6)
     # the sphere is seen from +z: every visible normal faces the camera
