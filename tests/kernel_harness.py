@@ -2,8 +2,10 @@
 
 A call names the function and the kinds of its arguments and result:
     "s": one realv (a scalar per pixel),  "v": one vec3 (three planes),
-    "u": a uniform real (the same in every lane, as light parameters are).
-The harness writes a kernel that loads each argument from planes of reals, calls the
+    "u": a uniform real (the same in every lane, as light parameters are),
+    "t": a table row of uniform reals (a light of the packed table: pass the row).
+`function` is a name, called with the arguments in order, or a call template such as
+"point_light({0}, {1}).att" for a part of a struct result. The harness writes a kernel that loads each argument from planes of reals, calls the
 function and stores the result, builds it for the chosen precision (float32 for fast, float64
 for accurate), and runs it. Inputs are rounded to that precision first, so the float64 NumPy
 evaluation that a test compares against sees exactly the values the kernel saw.
@@ -33,6 +35,8 @@ def _load(kind: str, index: int, plane: int) -> tuple[str, int]:
         return f"v3({xyz})", 3
     if kind == "u":
         return f"uniform[{index}]", 0
+    if kind == "t":
+        return "table", 0
     raise ValueError(kind)
 
 
@@ -42,7 +46,7 @@ def kernel_source(function: str, args: str, result: str, header: str) -> str:
         expr, used = _load(kind, i, plane)
         loads.append(expr)
         plane += used
-    call = f"{function}({', '.join(loads)})"
+    call = function.format(*loads) if "(" in function else f"{function}({', '.join(loads)})"
     if result == "s":
         store = f"realv r = {call};\n    vstorew(r, 0, out + base);"
     else:
@@ -51,7 +55,7 @@ def kernel_source(function: str, args: str, result: str, header: str) -> str:
     return f"""
 #include "{header}"
 __kernel void run(const int n, __global const real *in, __constant real *uniform,
-                  __global real *out) {{
+                  __constant real *table, __global real *out) {{
     const int base = get_global_id(0) * VW;
     {store}
 }}
@@ -77,13 +81,17 @@ def run(function: str, args: str, result: str, inputs: list, precision: str,
     "u" a number. Returns (N,) or (N, 3) float64."""
     real = REAL[precision]
     vw = VW[precision]
-    count = max(len(np.atleast_1d(x)) for x, k in zip(inputs, args, strict=True) if k != "u")
+    count = max(len(np.atleast_1d(x)) for x, k in zip(inputs, args, strict=True)
+                if k not in "ut")
     block = vw * ocl.WORK_GROUP
     padded = -(-count // block) * block
-    planes, uniform = [], np.zeros(max(1, len(args)), real)
+    planes, uniform, table = [], np.zeros(max(1, len(args)), real), np.zeros(16, real)
     for i, (x, kind) in enumerate(zip(inputs, args, strict=True)):
         if kind == "u":
             uniform[i] = x
+            continue
+        if kind == "t":
+            table = np.asarray(x, dtype=real)
             continue
         a = np.asarray(x, dtype=real).reshape(count, -1)
         a = np.concatenate([a, np.repeat(a[-1:], padded - count, axis=0)])  # pad: last value
@@ -96,10 +104,11 @@ def run(function: str, args: str, result: str, inputs: list, precision: str,
     mf = cl.mem_flags
     buffers = [cl.Buffer(context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=data),
                cl.Buffer(context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=uniform),
+               cl.Buffer(context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=table),
                cl.Buffer(context, mf.WRITE_ONLY, out.nbytes)]
     cl.Kernel(program, "run")(queue, (padded // vw,), (ocl.WORK_GROUP,), np.int32(padded),
                               *buffers)
-    cl.enqueue_copy(queue, out, buffers[2])
+    cl.enqueue_copy(queue, out, buffers[-1])
     queue.finish()
     out = out[:, :count].astype(np.float64)
     return out[0] if result == "s" else out.T
