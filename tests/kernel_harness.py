@@ -5,10 +5,11 @@ A call names the function and the kinds of its arguments and result:
     "u": a uniform real (the same in every lane, as light parameters are),
     "t": a table row of uniform reals (a light of the packed table: pass the row).
 `function` is a name, called with the arguments in order, or a call template such as
-"point_light({0}, {1}).att" for a part of a struct result. The harness writes a kernel that loads each argument from planes of reals, calls the
-function and stores the result, builds it for the chosen precision (float32 for fast, float64
-for accurate), and runs it. Inputs are rounded to that precision first, so the float64 NumPy
-evaluation that a test compares against sees exactly the values the kernel saw.
+"point_light({0}, {1}).att" for a part of a struct result. The harness writes a kernel that
+loads each argument from planes of reals, calls the function and stores the result, builds it
+for the chosen precision (float32 for fast, float64 for accurate), and runs it. Inputs are
+rounded to that precision first, so the float64 NumPy evaluation that a test compares against
+sees exactly the values the kernel saw.
 """
 
 from __future__ import annotations
