@@ -21,6 +21,10 @@ from .shading import (
 
 ACCURATE_TOLERANCE = 1e-5
 FLOAT32_EPS = 2.0**-24  # unit roundoff
+# Differences below float32's smallest normal are not errors: the float32 layers (and the
+# EXR) cannot hold them. Without this, a reference value of 1e-233 (a valid, if odd, ambient)
+# against its float32 rounding 0 would be an error of 100%.
+FLOAT32_TINY = 2.0**-126
 
 
 def fast_tolerance(sh: float) -> float:
@@ -58,7 +62,7 @@ def contract_error(c: np.ndarray, c_ref: np.ndarray, m_floor: float = 0.0) -> fl
     """The smallest tol for which c matches c_ref: max |c - c_ref| / max(|c_ref|, 0.1 M).
 
     Equal values count as a match even when infinite (the depth of a miss); any other
-    non-finite value is an infinite error."""
+    non-finite value is an infinite error; differences below FLOAT32_TINY count as none."""
     c = np.asarray(c, dtype=np.float64)
     ref = np.asarray(c_ref, dtype=np.float64)
     same = c == ref
@@ -66,6 +70,6 @@ def contract_error(c: np.ndarray, c_ref: np.ndarray, m_floor: float = 0.0) -> fl
     if m == 0.0:
         return 0.0 if same.all() else float("inf")
     with np.errstate(invalid="ignore"):
-        err = np.abs(c - ref) / np.maximum(np.abs(ref), 0.1 * m)
+        err = np.maximum(np.abs(c - ref) - FLOAT32_TINY, 0) / np.maximum(np.abs(ref), 0.1 * m)
     err = np.where(same, 0.0, np.where(np.isfinite(err), err, np.inf))
     return float(err.max(initial=0.0))
