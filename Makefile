@@ -9,7 +9,7 @@ SOURCES := pyproject.toml $(shell find pyhost kernels -type f -not -path '*/__py
 $(VENV)/.installed: $(SOURCES)
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet ".[test]"
+	$(PY) -m pip install --quiet ".[test,bench]"
 	touch $@
 
 render: $(VENV)/.installed

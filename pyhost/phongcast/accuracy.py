@@ -31,15 +31,16 @@ def fast_tolerance(sh: float) -> float:
     """The bound of the float32 `fast` mode, as a function of the largest shininess.
 
     The highlight is x^sh with x = r.v. Rounding n, l, v and their dot products to float32
-    leaves x with an absolute error of a few units of roundoff, |dx| <= k u with k about 10
-    (u = 2^-24); the power multiplies the relative error by sh: d(x^sh)/x^sh = sh dx/x, and
-    where the contract judges relatively (x^sh >= 0.1, so x >= 0.1^(1/sh)) dx/x is at most
-    10 dx. exp2(sh log2 x) adds the error of log2 (a few ulp of log2 x, times sh) and of exp2.
-    Diffuse and attenuation, free of sh, carry about 10 u of relative error. Hence
-        tol_fast(sh) = 20 u (8 + 8 sh),  about 1e-5 at sh = 0, 4e-5 at 32, 1e-2 at 10,000,
-    in line with the float32 emulation quoted by the spec (2.4e-5 at 32, 7e-3 at 10,000).
+    leaves x with an absolute error of k u, k about 16 roundings (u = 2^-24); the power
+    multiplies the relative error by sh: d(x^sh)/x^sh = sh dx/x, and near the highlight's
+    peak, where the contract judges relatively, x is close to 1. The power itself
+    (kernels/power.h) adds a few u times |ln(x^sh)| <= ln 10 there. Diffuse and attenuation,
+    free of sh, carry a few tens of u. Hence
+        tol_fast(sh) = u (64 + 16 sh):  4e-6 at sh = 1, 3.4e-5 at 32, 9.5e-3 at 10,000,
+    measured (bench/stability_figures.py): 3.5e-6, 2.7e-5 at 32 and 5.1e-3 at 10,000, in
+    line with the float32 emulation quoted by the spec (2.4e-5 at 32, 7e-3 at 10,000).
     """
-    return 20 * FLOAT32_EPS * (8 + 8 * sh)
+    return FLOAT32_EPS * (64 + 16 * sh)
 
 
 def one_light_scale(inputs: ShadingInputs) -> float:
