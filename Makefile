@@ -1,7 +1,7 @@
 # Everything a fresh machine needs, installed into .venv from PyPI.
 VENV    := .venv
 PY      := $(VENV)/bin/python
-SOURCES := pyproject.toml $(shell find pyhost kernels -type f -not -path '*/__pycache__/*')
+SOURCES := pyproject.toml $(shell find pyhost kernels bench -type f -not -path '*/__pycache__/*')
 
 .PHONY: render test lint clean
 

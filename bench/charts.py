@@ -1,0 +1,133 @@
+"""The benchmark's charts, from its JSON: what a reader would rather look at than read."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, no screen
+import matplotlib.pyplot as plt
+
+COLORS = {"numpy-float64": "C0", "numpy-float32": "C1", "opencl-fast": "C2",
+          "opencl-accurate": "C3", "copy-floor": "grey"}
+
+
+def _rows(doc: dict, sweep: str, stage: str | None = None) -> list[dict]:
+    return [r for r in doc["rows"] if r["sweep"] == sweep and (stage is None
+                                                               or r["stage"] == stage)]
+
+
+def _by_method(rows: list[dict]) -> dict[str, list[dict]]:
+    out: dict[str, list[dict]] = {}
+    for r in rows:
+        out.setdefault(r["method"], []).append(r)
+    return out
+
+
+def _subtitle(doc: dict) -> str:
+    h = doc["header"]
+    return f"{h['cpu']}, {h['cores']} cores, PoCL {h['pocl']} / LLVM {h['llvm']}"
+
+
+def pareto(points: list[tuple[float, float, str]]) -> list[tuple[float, float, str]]:
+    """The methods no other beats on both throughput (higher) and error (lower)."""
+    front = [p for p in points
+             if not any(q[0] >= p[0] and q[1] <= p[1] and q != p for q in points)]
+    return sorted(front)
+
+
+def error_vs_throughput(doc: dict, out: Path) -> None:
+    rows = [r for r in _rows(doc, "methods", "shade")]
+    floor = _rows(doc, "methods", "floor")
+    # the reference's error against itself is 0: draw it at float64 resolution
+    points = [(r["mpix_s"], max(r["max_rel_error"], 1e-16), r["method"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for x, y, name in points:
+        ax.scatter(x, y, s=60, color=COLORS.get(name), label=name, zorder=3)
+    front = pareto(points)
+    ax.plot([p[0] for p in front], [p[1] for p in front], "k--", lw=0.8,
+            label="Pareto front", zorder=2)
+    if floor:
+        ax.axvline(floor[0]["mpix_s"], color="grey", ls=":", label="memory floor")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    r0 = rows[0]
+    ax.set_xlabel("throughput (Mpix/s)")
+    ax.set_ylabel("max relative error vs float64 (contract)")
+    ax.set_title(f"Error against speed, {r0['width']}x{r0['height']}, {r0['light_kinds']}\n"
+                 f"{_subtitle(doc)}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "error_vs_throughput.png", dpi=100)
+    plt.close(fig)
+
+
+def _lines(doc: dict, sweep: str, x_key: str, y_key: str, xlabel: str, ylabel: str,
+           title: str, path: Path, stage: str = "shade") -> None:
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for name, rows in _by_method(_rows(doc, sweep)).items():
+        rows = [r for r in rows if r["stage"] in (stage, "floor")]
+        if not rows:
+            continue
+        ax.plot([r[x_key] for r in rows], [r[y_key] for r in rows], "o-",
+                color=COLORS.get(name), label=name)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{title}\n{_subtitle(doc)}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def mesh_times(doc: dict, out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for stage, marker in (("bvh", "o-"), ("trace", "s-")):
+        rows = _rows(doc, "mesh", stage)
+        ax.plot([r["triangles"] for r in rows], [r["median_s"] for r in rows], marker,
+                label=f"{stage} ({'build once' if stage == 'bvh' else 'one ray a pixel'})")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    size = _rows(doc, "mesh", "trace")[0]
+    ax.set_xlabel("triangles")
+    ax.set_ylabel("seconds (median)")
+    ax.set_title(f"Embree BVH build and trace, {size['width']}x{size['height']}\n"
+                 f"{_subtitle(doc)}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "mesh_time_vs_triangles.png", dpi=100)
+    plt.close(fig)
+
+
+def stages(doc: dict, out: Path) -> None:
+    rows = [r for r in _rows(doc, "stages") if r["stage"] != "render"]
+    fig, ax = plt.subplots(figsize=(6.5, 2.8))
+    left = 0.0
+    for i, r in enumerate(rows):
+        ax.barh([0], [r["median_s"]], left=left, color=f"C{i}",
+                label=f"{r['stage']} {r['median_s'] * 1000:.0f} ms")
+        left += r["median_s"]
+    ax.set_yticks([])
+    ax.set_xlabel("seconds (median)")
+    ax.set_title(f"A whole render, {rows[0]['width']}x{rows[0]['height']}, by stage\n"
+                 f"{_subtitle(doc)}", fontsize=9)
+    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.35))
+    fig.tight_layout()
+    fig.savefig(out / "stages.png", dpi=100)
+    plt.close(fig)
+
+
+def draw_all(doc: dict, out: Path) -> None:
+    error_vs_throughput(doc, out)
+    _lines(doc, "lights", "lights", "mpix_s", "lights (mixed kinds)", "throughput (Mpix/s)",
+           "Throughput against the number of lights", out / "throughput_vs_lights.png")
+    _lines(doc, "size", "pixels", "median_s", "pixels", "seconds (median)",
+           "Shading time against image size", out / "time_vs_pixels.png")
+    _lines(doc, "shininess", "shininess", "max_rel_error", "shininess",
+           "max relative error vs float64", "Error against shininess",
+           out / "error_vs_shininess.png")
+    mesh_times(doc, out)
+    stages(doc, out)

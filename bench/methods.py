@@ -1,0 +1,85 @@
+"""The shading methods the benchmarks compare, and the memory floor they are measured against.
+
+Each method maps a Workload to its Layers. OpenCL methods keep their output layers between
+calls (as a render loop would), so a timed call is the kernel and its launch, nothing else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from phongcast.opencl import KERNEL_DIR, PRECISIONS, WORK_GROUP, build_program
+from phongcast.reference import shade_reference
+from phongcast.render import opencl_shader
+from phongcast.shading import Layers
+
+from .workloads import Workload
+
+
+@dataclass
+class Method:
+    name: str
+    shade: Callable[[Workload], Layers]
+    opencl: bool
+
+
+@dataclass
+class _OpenCLMethod:
+    precision: str
+    _out: dict[tuple[int, int], Layers] = field(default_factory=dict)
+
+    def __call__(self, work: Workload) -> Layers:
+        size = (work.hits.width, work.hits.height)
+        out = self._out.setdefault(size, Layers.empty(*size))
+        return opencl_shader(None, self.precision).shade(work.hits, work.inputs, out)
+
+
+def all_methods() -> list[Method]:
+    """The float64 reference first: every other method's error is measured against it."""
+    return [Method("numpy-float64", lambda w: shade_reference(w.hits, w.inputs), False),
+            Method("numpy-float32",
+                   lambda w: shade_reference(w.hits, w.inputs, dtype=np.float32), False),
+            *(Method(f"opencl-{p}", _OpenCLMethod(p), True) for p in PRECISIONS)]
+
+
+class MemoryFloor:
+    """kernels/floor.cl: the shading kernel's bytes (the hit buffer in, twenty float planes
+    out) and no arithmetic, 16 pixels a work-item as the fast kernel."""
+
+    VW = 16
+
+    def __init__(self) -> None:
+        import pyopencl as cl
+
+        self.cl = cl
+        shader = opencl_shader(None, "fast")
+        self.context, self.queue = shader.context, shader.queue
+        program = build_program(shader.device_index, "floor.cl",
+                                (f"-DVW={self.VW}", "-DPHONG_ACCURATE=0", f"-I{KERNEL_DIR}"))
+        self.kernel = cl.Kernel(program, "copy_floor")
+        self._buffers: dict[int, tuple] = {}
+
+    def _for(self, work: Workload):
+        n = work.pixels
+        if n not in self._buffers:
+            mf = self.cl.mem_flags
+            out = np.empty((20, n), np.float32)
+            self._buffers[n] = (out, self.cl.Buffer(self.context, mf.WRITE_ONLY
+                                                    | mf.USE_HOST_PTR, hostbuf=out))
+        return self._buffers[n]
+
+    def __call__(self, work: Workload) -> None:
+        cl, h = self.cl, work.hits
+        mf = cl.mem_flags
+        ins = [cl.Buffer(self.context, mf.READ_ONLY | mf.USE_HOST_PTR, hostbuf=a)
+               for a in (h.t, h.prim, h.u, h.v)]
+        _, out = self._for(work)
+        blocks = -(-h.pixels // self.VW)
+        groups = -(-blocks // WORK_GROUP)
+        self.kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,), np.int32(h.pixels),
+                    *ins, out)
+        self.queue.finish()
+

@@ -1,0 +1,283 @@
+"""`phongcast bench`: every shading method on the same hit buffers, in one run.
+
+Each method is timed as the median of repeated runs after a warm-up (the warm-up builds the
+OpenCL program, so no compilation is timed); its error is measured against the float64
+reference of the same hit buffer; its time is also quoted as a multiple of the memory floor
+measured in the same run. Results go to DIR/bench.json (schema.py) and DIR/*.png (charts.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from phongcast.accuracy import contract_error, one_light_scale
+from phongcast.camera import CameraFrame
+from phongcast.geometry import build_geometry
+from phongcast.hits import Tracer, trace_primary
+from phongcast.progress import Progress
+from phongcast.render import opencl_shader, render, write_outputs
+from phongcast.shading import Layers
+
+from . import schema
+from .methods import MemoryFloor, Method, all_methods
+from .workloads import KIND_CYCLE, Workload, covering_scene, trace
+
+Size = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What one run measures."""
+
+    repeats: int  # timed runs per OpenCL measurement, after one warm-up
+    numpy_repeats: int  # the NumPy methods take seconds a run
+    methods_size: Size
+    sizes: tuple[Size, ...]
+    lights: tuple[int, ...]
+    lights_size: Size
+    shininess: tuple[float, ...]
+    shininess_size: Size
+    subdivisions: tuple[int, ...]  # icosphere: 20 x 4^s triangles
+    mesh_size: Size
+    stages_size: Size
+
+
+FULL = Plan(repeats=7, numpy_repeats=3, methods_size=(1920, 1080),
+            sizes=((320, 240), (640, 480), (1280, 720), (1920, 1080), (3840, 2160)),
+            lights=(1, 4, 16, 64), lights_size=(640, 480),
+            shininess=(1, 10, 100, 1000, 10000), shininess_size=(640, 480),
+            subdivisions=(3, 5, 7, 8, 9), mesh_size=(1920, 1080), stages_size=(1920, 1080))
+QUICK = Plan(repeats=3, numpy_repeats=1, methods_size=(320, 240),
+             sizes=((160, 120), (320, 240)), lights=(1, 4), lights_size=(160, 120),
+             shininess=(1, 10000), shininess_size=(160, 120), subdivisions=(3, 5),
+             mesh_size=(320, 240), stages_size=(320, 240))
+
+
+def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 1) -> float:
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def kinds_label(count: int) -> str:
+    kinds = [KIND_CYCLE[i % len(KIND_CYCLE)] for i in range(count)]
+    return " ".join(f"{kinds.count(k)} {k}" for k in ("directional", "point", "spot")
+                    if kinds.count(k))
+
+
+def row(sweep: str, method: str, stage: str, seconds: float, repeats: int, *,
+        work: Workload | None = None, width: int | None = None, height: int | None = None,
+        triangles: int | None = None, threads: int | None = None,
+        errors: tuple[float, float] | None = None, floor: float | None = None) -> dict:
+    if work is not None:
+        width, height = work.hits.width, work.hits.height
+        triangles = work.geometry.triangle_count
+    pixels = width * height if width and height else None
+    lights = len(work.scene.lights) if work is not None else None
+    shininess = None
+    if work is not None and len(work.inputs.materials) > 1:
+        shininess = float(work.scene.materials["sphere"].shininess)
+    return {"sweep": sweep, "method": method, "stage": stage, "width": width, "height": height,
+            "pixels": pixels, "lights": lights,
+            "light_kinds": kinds_label(lights) if lights else None, "shininess": shininess,
+            "triangles": triangles, "threads": threads, "repeats": repeats,
+            "median_s": seconds,
+            "mpix_s": pixels / seconds / 1e6 if pixels and seconds > 0 else None,
+            "max_rel_error": errors[0] if errors else None,
+            "rms_error": errors[1] if errors else None,
+            "floor_ratio": seconds / floor if floor else None}
+
+
+def errors(layers: Layers, ref: Layers, floor: float) -> tuple[float, float]:
+    got = layers.beauty[..., :3].astype(np.float64)
+    want = ref.beauty[..., :3]
+    m = max(float(np.abs(want).max()), floor)
+    rms = float(np.sqrt(np.mean((got - want) ** 2)) / m) if m > 0 else 0.0
+    return contract_error(got, want, floor), rms
+
+
+class Bench:
+    def __init__(self, plan: Plan, progress: Progress) -> None:
+        self.plan, self.progress = plan, progress
+        self.methods = all_methods()
+        self.floor = MemoryFloor()
+        self.rows: list[dict] = []
+
+    def shading(self, sweep: str, work: Workload, methods: list[Method] | None = None) -> None:
+        """Every method (the float64 reference first) and the floor on one workload."""
+        methods = methods or self.methods
+        plan = self.plan
+        floor_s = median_seconds(lambda: self.floor(work), plan.repeats)
+        self.rows.append(row(sweep, "copy-floor", "floor", floor_s, plan.repeats, work=work,
+                             floor=floor_s))
+        ref_runs: list[Layers] = []
+        scale = 1e-6 * one_light_scale(work.inputs)
+        for method in methods:
+            result: list[Layers] = []
+            repeats = plan.repeats if method.opencl else plan.numpy_repeats
+
+            def call(method=method, result=result):
+                result[:] = [method.shade(work)]
+
+            seconds = median_seconds(call, repeats, warmup=1)
+            if not ref_runs:
+                ref_runs.append(result[0])
+            self.rows.append(row(sweep, method.name, "shade", seconds, repeats, work=work,
+                                 errors=errors(result[0], ref_runs[0], scale), floor=floor_s))
+            self.progress.step(f"{sweep}: {method.name} {work.hits.width}x{work.hits.height}")
+
+    def run(self) -> list[dict]:
+        plan = self.plan
+        self.shading("methods", trace(covering_scene(*plan.methods_size)))
+        for size in plan.sizes:
+            self.shading("size", trace(covering_scene(*size)))
+        for count in plan.lights:
+            self.shading("lights", trace(covering_scene(*plan.lights_size, lights=count)))
+        opencl = [m for m in self.methods if m.opencl]
+        for sh in plan.shininess:
+            work = trace(covering_scene(*plan.shininess_size, shininess=sh))
+            self.shading("shininess", work, [self.methods[0], *opencl])
+        for subdivisions in plan.subdivisions:
+            self.mesh(subdivisions)
+        self.threads()
+        self.stages()
+        return self.rows
+
+    def mesh(self, subdivisions: int) -> None:
+        """BVH build and trace time against the triangle count."""
+        plan = self.plan
+        scene = covering_scene(*plan.mesh_size, subdivisions=subdivisions)
+        geometry = build_geometry(scene)
+        frame = CameraFrame.from_camera(scene.camera, scene.width, scene.height)
+        count = geometry.triangle_count
+        repeats = max(1, plan.repeats // 2) if count > 1e6 else plan.repeats
+        bvh = median_seconds(lambda: Tracer(geometry), repeats, warmup=0)
+        tracer = Tracer(geometry)
+        traced = median_seconds(lambda: trace_primary(tracer, frame), repeats)
+        common = {"width": scene.width, "height": scene.height, "triangles": count}
+        self.rows += [row("mesh", "embree", "bvh", bvh, repeats, **common),
+                      row("mesh", "embree", "trace", traced, repeats, threads=os.cpu_count(),
+                          **common)]
+        self.progress.step(f"mesh: {count} triangles")
+
+    def threads(self) -> None:
+        """Tracing on one thread and on every core, and ray generation on its own."""
+        plan = self.plan
+        scene = covering_scene(*plan.methods_size)
+        geometry = build_geometry(scene)
+        tracer = Tracer(geometry)
+        frame = CameraFrame.from_camera(scene.camera, scene.width, scene.height)
+        common = {"width": scene.width, "height": scene.height,
+                  "triangles": geometry.triangle_count}
+        for threads in sorted({1, os.cpu_count() or 1}):
+            seconds = median_seconds(lambda t=threads: trace_primary(tracer, frame, t),
+                                     plan.repeats)
+            self.rows.append(row("threads", "embree", "trace", seconds, plan.repeats,
+                                 threads=threads, **common))
+        raygen = median_seconds(lambda: frame.directions(0, frame.height), plan.repeats)
+        self.rows.append(row("threads", "numpy", "raygen", raygen, plan.repeats, threads=1,
+                             **common))
+        self.progress.step("threads")
+
+    def stages(self) -> None:
+        """A whole render, stage by stage, as `phongcast render --stats` reports it."""
+        plan = self.plan
+        scene = covering_scene(*plan.stages_size)
+        with tempfile.TemporaryDirectory() as tmp:
+            def once() -> dict[str, float]:
+                result = render(scene)
+                write_outputs(result, Path(tmp) / "bench.exr", Path(tmp) / "bench.png")
+                return result.seconds
+
+            once()  # warm-up: program build, caches
+            runs = [once() for _ in range(plan.repeats)]
+        for stage in ("load", "bvh", "trace", "shade", "write"):
+            seconds = statistics.median(r[stage] for r in runs)
+            self.rows.append(row("stages", "opencl-fast", stage, seconds, plan.repeats,
+                                 width=scene.width, height=scene.height))
+        total = statistics.median(sum(r.values()) for r in runs)
+        self.rows.append(row("stages", "opencl-fast", "render", total, plan.repeats,
+                             width=scene.width, height=scene.height))
+        self.progress.step("stages")
+
+
+def header(plan: Plan, quick: bool, command: str) -> dict:
+    import pyopencl
+
+    device = opencl_shader(None, "fast").device
+    version = device.platform.version
+    pocl = re.search(r"PoCL ([\w.\-]+)", version)
+    llvm = re.search(r"LLVM ([\w.\-]+)", version)
+    cpu = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo") as info:
+            cpu = next(line.split(":", 1)[1].strip() for line in info
+                       if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"created": datetime.now(UTC).isoformat(timespec="seconds"), "command": command,
+            "quick": quick, "cpu": cpu, "cores": os.cpu_count() or 1,
+            "python": platform.python_version(), "numpy": np.__version__,
+            "pyopencl": pyopencl.VERSION_TEXT, "pocl": pocl.group(1) if pocl else version,
+            "llvm": llvm.group(1) if llvm else "unknown",
+            "device": f"{device.platform.name} / {device.name}", "repeats": plan.repeats}
+
+
+def steps(plan: Plan) -> int:
+    shading = 1 + len(plan.sizes) + len(plan.lights)
+    return shading * 4 + len(plan.shininess) * 3 + len(plan.subdivisions) + 2
+
+
+def summary(rows: list[dict]) -> str:
+    lines = [f"{'method':<16} {'Mpix/s':>9} {'x floor':>8} {'max rel err':>12} {'rms':>10}"]
+    for r in rows:
+        if r["sweep"] == "methods":
+            ratio = f"{r['floor_ratio']:.2f}" if r["floor_ratio"] else "-"
+            err = f"{r['max_rel_error']:.2e}" if r["max_rel_error"] is not None else "-"
+            rms = f"{r['rms_error']:.2e}" if r["rms_error"] is not None else "-"
+            lines.append(f"{r['method']:<16} {r['mpix_s']:>9.2f} {ratio:>8} {err:>12} "
+                         f"{rms:>10}")
+    return "\n".join(lines)
+
+
+def run_bench(out: Path, quick: bool = False, charts: bool = True,
+              progress: bool | None = None, command: str = "phongcast bench") -> dict:
+    plan = QUICK if quick else FULL
+    out.mkdir(parents=True, exist_ok=True)
+    with Progress(steps(plan), "bench", enabled=progress) as bar:
+        rows = Bench(plan, bar).run()
+    doc = {"schema": schema.SCHEMA, "header": header(plan, quick, command), "rows": rows}
+    schema.validate(doc)
+    (out / "bench.json").write_text(json.dumps(doc, indent=1) + "\n")
+    if charts:
+        from .charts import draw_all
+
+        draw_all(doc, out)
+    return doc
+
+
+def main(out: Path, quick: bool, charts: bool, quiet: bool) -> int:
+    command = "phongcast bench" + (" --quick" if quick else "") + f" -o {out}"
+    doc = run_bench(out, quick, charts, progress=False if quiet else None, command=command)
+    print(summary(doc["rows"]))
+    print(f"phongcast: wrote {out / 'bench.json'}" + (" and charts" if charts else ""),
+          file=sys.stderr)
+    return 0

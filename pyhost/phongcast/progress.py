@@ -1,0 +1,40 @@
+"""A progress bar on stderr for work that takes more than a moment: drawn only on a terminal
+(and not with --quiet), so logs and pipes get no control characters."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class Progress:
+    def __init__(self, total: int, label: str, enabled: bool | None = None,
+                 stream: TextIO = sys.stderr) -> None:
+        self.total, self.label, self.stream = max(total, 1), label, stream
+        self.enabled = stream.isatty() if enabled is None else enabled
+        self.done = 0
+        self.start = time.perf_counter()
+
+    def step(self, what: str = "") -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        width = 28
+        filled = round(width * self.done / self.total)
+        elapsed = time.perf_counter() - self.start
+        bar = "#" * filled + "-" * (width - filled)
+        self.stream.write(f"\r{self.label} [{bar}] {self.done}/{self.total} {elapsed:5.1f}s "
+                          f"{what[:40]:<40}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
