@@ -5,25 +5,57 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import signal
 import sys
+import traceback
 import warnings
 from pathlib import Path
+from typing import NoReturn
 
 from . import __version__
 from .opencl import PRECISIONS, OpenCLError
-from .render import BACKENDS, RenderOptions, check_outputs, render, write_outputs
-from .scene import DEFAULT_MEMORY_BUDGET, SceneError, load_scene
+from .render import (
+    BACKENDS,
+    RenderOptions,
+    check_outputs,
+    opencl_shader,
+    render,
+    write_outputs,
+)
+from .scene import DEFAULT_MEMORY_BUDGET, MAX_SIDE, SceneError, load_scene, printable
 
 EXIT_BAD_INPUT = 2
+MAX_EXPOSURE = 64  # stops: 2^64 keeps every float32 pixel finite
 
 
-def _positive_int(text: str) -> int:
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line like every other error (argparse would print
+    the whole usage first)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"phongcast: error: {printable(message)} "
+                                  f"(see '{self.prog} --help')\n")
+
+
+def _side(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    if not 1 <= value <= MAX_SIDE:
+        raise argparse.ArgumentTypeError(f"must be from 1 to {MAX_SIDE}, got {value}")
+    return value
+
+
+def _exposure(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of stops, got {text!r}") from None
+    if not -MAX_EXPOSURE <= value <= MAX_EXPOSURE:  # NaN fails too
+        raise argparse.ArgumentTypeError(f"must be from -{MAX_EXPOSURE} to {MAX_EXPOSURE}, "
+                                         f"got {text}")
     return value
 
 
@@ -32,13 +64,13 @@ def _gib(text: str) -> int:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a number of GiB, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be greater than 0, got {text}")
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a finite number greater than 0, got {text}")
     return int(value * 2**30)
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="phongcast",
         description="Ray cast a scene with Embree and shade it with the Phong model in OpenCL.")
     parser.add_argument("--version", action="version", version=f"phongcast {__version__}")
@@ -54,21 +86,23 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.exr",
                    help="the EXR to write")
     r.add_argument("--png", type=Path, metavar="OUT.png", help="also write an sRGB preview")
-    r.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
-    r.add_argument("--height", type=_positive_int, help="image height (default: the scene's)")
+    r.add_argument("--width", type=_side, help="image width (default: the scene's)")
+    r.add_argument("--height", type=_side, help="image height (default: the scene's)")
     r.add_argument("--backend", choices=BACKENDS, default="opencl",
                    help="opencl (default) or numpy, the float64 reference")
     r.add_argument("--precision", choices=PRECISIONS, default="fast",
                    help="OpenCL precision: fast (float32) or accurate (1e-5 of the reference)")
     r.add_argument("--device", type=int, metavar="N",
                    help="OpenCL device index from 'phongcast devices' (default: first CPU)")
-    r.add_argument("--exposure", type=float, default=0.0, metavar="EV",
-                   help="PNG preview exposure in stops (default 0)")
+    r.add_argument("--exposure", type=_exposure, default=0.0, metavar="EV",
+                   help=f"PNG preview exposure in stops, from -{MAX_EXPOSURE} to {MAX_EXPOSURE} "
+                        "(default 0)")
     r.add_argument("--memory-budget", type=_gib, default=DEFAULT_MEMORY_BUDGET, metavar="GIB",
                    help=f"refuse renders needing more (default {DEFAULT_MEMORY_BUDGET // 2**30})")
     r.add_argument("--stats", action="store_true",
                    help="print one JSON line: seconds per stage, device, image size")
-    r.add_argument("--verbose", action="store_true", help="show OpenCL build logs on failure")
+    r.add_argument("--verbose", action="store_true",
+                   help="show OpenCL build logs, and the traceback of an internal error")
     r.set_defaults(run=_render)
 
     d = commands.add_parser(
@@ -85,6 +119,8 @@ def _render(args: argparse.Namespace) -> int:
     options = RenderOptions(width=args.width, height=args.height, backend=args.backend,
                             precision=args.precision, device=args.device,
                             memory_budget=args.memory_budget)
+    if args.backend == "opencl":
+        opencl_shader(args.device, args.precision)  # a bad --device fails before any tracing
     result = render(scene, options)
     precision = args.precision if args.backend == "opencl" else "float64 reference"
     write_outputs(result, args.output, args.png, args.exposure, precision)
@@ -112,23 +148,58 @@ def _devices(args: argparse.Namespace) -> int:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"phongcast: warning: {message}", file=sys.stderr)
+    print(f"phongcast: warning: {printable(str(message))}", file=sys.stderr)
+
+
+def _error(message: str) -> None:
+    print(f"phongcast: error: {printable(message)}", file=sys.stderr)
+
+
+def _terminated(signum, frame) -> NoReturn:
+    # SIGTERM unwinds like Ctrl-C, so that half-written outputs are removed on the way out
+    raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     warnings.showwarning = _show_warning
+    previous = _catch_sigterm()
+    try:
+        return _run(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _catch_sigterm():
+    """Make SIGTERM unwind like Ctrl-C; returns the handler to put back, None if unchanged."""
+    try:
+        if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+            return signal.signal(signal.SIGTERM, _terminated)
+    except ValueError:  # not the main thread: signals belong to whoever runs us
+        pass
+    return None
+
+
+def _run(args: argparse.Namespace) -> int:
+    verbose = getattr(args, "verbose", False)
     try:
         return args.run(args)
-    except SceneError as err:
-        print(f"phongcast: error: {err}", file=sys.stderr)
+    except SceneError as err:  # bad input, and outputs that cannot be written
+        _error(str(err))
     except OpenCLError as err:
-        print(f"phongcast: error: {err}", file=sys.stderr)
-        if getattr(args, "verbose", False) and err.log:
+        _error(str(err))
+        if verbose and err.log:
             print(err.log, file=sys.stderr)
     except KeyboardInterrupt:
         print("phongcast: interrupted; no output was written", file=sys.stderr)
         return 130
+    except MemoryError:
+        _error("out of memory; a smaller --width/--height needs less")
+    except Exception as err:  # a bug, not bad input: still one line, the traceback on demand
+        _error(f"internal error ({type(err).__name__}: {err}); --verbose shows the traceback")
+        if verbose:
+            traceback.print_exc()
     return EXIT_BAD_INPUT
 
 

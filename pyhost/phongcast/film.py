@@ -7,27 +7,114 @@ over it, so a failed or interrupted render leaves no partial file and keeps an e
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
-import tempfile
+import secrets
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
+from .scene import SceneError
 from .shading import Layers
+
+
+class OutputError(SceneError):
+    """An output file that could not be written; an earlier file of that name is kept."""
+
+    def __init__(self, file: Path | str, message: str) -> None:
+        super().__init__(file, "", message)
+
+
+# The renames that all_or_nothing() holds back until every output of its block is written.
+_pending: contextvars.ContextVar[list[tuple[Path, Path]] | None] = contextvars.ContextVar(
+    "phongcast_pending_renames", default=None)
+
+
+@contextlib.contextmanager
+def all_or_nothing() -> Iterator[None]:
+    """Outputs written by atomic_path inside the block replace their destinations only when
+    the whole block succeeds: a PNG that fails does not leave a new EXR beside an old PNG."""
+    pending: list[tuple[Path, Path]] = []
+    token = _pending.set(pending)
+    try:
+        yield
+        for tmp, path in pending:
+            _replace(tmp, path)
+    finally:
+        _pending.reset(token)
+        for tmp, _ in pending:
+            _remove(tmp)
 
 
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path beside `path`, renamed onto it when the block succeeds."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
+    """A temporary path beside `path`, renamed onto it when the block succeeds (or, inside
+    all_or_nothing, when that block does). Whatever fails, the temporary file is removed and
+    an earlier file at `path` is left as it was; write errors come out as OutputError."""
+    target = Path(os.path.realpath(path))  # through a symlink: the user's link stays a link
+    tmp = _create_beside(path, target)
+    pending = _pending.get()
     try:
-        yield Path(tmp)
-        os.replace(tmp, path)
+        try:
+            yield tmp
+        except OutputError:
+            raise
+        except OSError as err:
+            raise OutputError(path, f"cannot be written: {_reason(err)}") from err
+        except Exception as err:  # an encoder's own error types: say which file failed
+            raise OutputError(path, f"cannot be written ({type(err).__name__}: {err})"
+                              ) from err
+        if pending is None:
+            _replace(tmp, target, path)
+        else:
+            pending.append((tmp, target))
+            tmp = None  # all_or_nothing renames or removes it
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        if tmp is not None:
+            _remove(tmp)
+
+
+def _create_beside(path: Path, target: Path) -> Path:
+    """An empty new file in the destination's folder (a rename never crosses file systems),
+    with the destination's permissions if it exists, else the umask's: mkstemp's 0600 would
+    make a rendered image unreadable to the user's group."""
+    try:
+        mode = stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        mode = None
+    for _ in range(100):
+        tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.part"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as err:
+            raise OutputError(path, f"cannot be written: {_reason(err)}") from None
+        try:
+            if mode is not None:
+                os.fchmod(fd, mode)
+        finally:
+            os.close(fd)
+        return tmp
+    raise OutputError(path, "cannot be written: no free temporary name beside it")
+
+
+def _replace(tmp: Path, target: Path, shown: Path | None = None) -> None:
+    try:
+        os.replace(tmp, target)
+    except OSError as err:
+        raise OutputError(shown or target, f"cannot be written: {_reason(err)}") from None
+
+
+def _remove(tmp: Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(tmp)
+
+
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err)
 
 
 def exr_channels(layers: Layers) -> dict[str, np.ndarray]:

@@ -17,7 +17,19 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .scene import Material, Scene, SceneError, SceneObject
+from .scene import (
+    FLOAT32_LIMIT,
+    REACH_LIMIT,
+    Material,
+    Scene,
+    SceneError,
+    SceneObject,
+    UnreadableFile,
+    check_brightness,
+    key_name,
+    printable,
+    read_input,
+)
 from .shapes import TriangleMesh, build_shape
 
 
@@ -55,6 +67,9 @@ def build_geometry(scene: Scene) -> SceneGeometry:
     eye = np.asarray(scene.camera.position, dtype=np.float64)
 
     positions, normals, faces, face_material = [], [], [], []
+    # the materials with their key paths, for messages
+    keyed = [("", materials[0])] + [(f"materials.{key_name(name)}", m)
+                                    for name, m in scene.materials.items()]
     base = 0
     for obj in scene.objects:
         for mesh, file_material in _object_meshes(scene.path, obj):
@@ -63,9 +78,12 @@ def build_geometry(scene: Scene) -> SceneGeometry:
             elif file_material is not None:
                 index = len(materials)
                 materials.append(file_material)
+                keyed.append((f"{obj.key}.mesh", file_material))
             else:
                 index = 0
             mesh = _transformed(mesh, obj)
+            with np.errstate(over="ignore", invalid="ignore"):
+                _check_reach(scene.path, obj.key, mesh.positions - eye)
             if not obj.smooth:
                 mesh = _faceted(mesh)
             positions.append(mesh.positions - eye)
@@ -73,6 +91,7 @@ def build_geometry(scene: Scene) -> SceneGeometry:
             faces.append(mesh.faces + base)
             face_material.append(np.full(len(mesh.faces), index, dtype=np.int32))
             base += len(mesh.positions)
+    check_brightness(scene.path, scene.lights, scene.ambient, keyed)  # with the files' own
     if not faces:
         empty = np.zeros((0, 3))
         positions, normals, faces, face_material = [empty], [empty], [empty], [np.zeros(0)]
@@ -84,11 +103,23 @@ def build_geometry(scene: Scene) -> SceneGeometry:
         materials=tuple(materials), eye=tuple(float(c) for c in eye))
 
 
+def _check_reach(scene_file: Path, key: str, relative: np.ndarray) -> None:
+    """Geometry must fit the float32 tracer and shader, whose distances are squared."""
+    reach = float(np.max(np.abs(relative))) if relative.size else 0.0
+    if not reach <= REACH_LIMIT:  # NaN from inf - inf fails too
+        raise SceneError(scene_file, key, f"reaches {reach:.3g} from the camera; objects must "
+                                          f"lie within {REACH_LIMIT:g} of it (the tracer and "
+                                          "the shader are float32)")
+
+
 def _object_meshes(scene_file: Path, obj: SceneObject
                    ) -> list[tuple[TriangleMesh, Material | None]]:
     if obj.shape is not None:
         return [(build_shape(obj.shape, obj.shape_params), None)]
     return load_mesh_file(scene_file, f"{obj.key}.mesh", obj.mesh)
+
+
+MESH_FORMATS = ("obj", "ply", "stl", "off", "gltf", "glb")  # scene-format.md's list
 
 
 def load_mesh_file(scene_file: Path, key: str, path: Path
@@ -98,34 +129,143 @@ def load_mesh_file(scene_file: Path, key: str, path: Path
     def fail(message: str) -> SceneError:
         return SceneError(scene_file, key, f"{path}: {message}")
 
-    def warn(message: str) -> None:
-        warnings.warn(f"{scene_file}: {key}: {path}: {message}", GeometryWarning, stacklevel=3)
+    notes: list[str] = []  # warnings, given only if the file loads: an error stays one line
 
-    if not path.exists():
-        raise fail("no such file")
-    if path.is_dir():
-        raise fail("is a directory, not a mesh file")
+    def warn(message: str) -> None:
+        notes.append(message)
+
+    try:
+        data = read_input(path, "mesh file")
+    except UnreadableFile as err:
+        raise fail(str(err)) from None
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in MESH_FORMATS:
+        kind = f"an unknown mesh format {path.suffix!r}" if path.suffix else "no suffix"
+        raise fail(f"has {kind}; meshes are {', '.join('.' + f for f in MESH_FORMATS)} files")
+    if suffix == "obj":
+        for library in _check_obj_text(fail, data):
+            if not (path.parent / library).is_file():
+                warn(f"material library {library!r} not found; its materials are the defaults")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             loaded = trimesh.load(str(path), force="scene", process=False)
+    except ImportError:  # trimesh reaches for an optional decoder when bytes are not UTF-8
+        raise fail(f"is not a valid {suffix.upper()} file (binary data, not UTF-8 text)"
+                   ) from None
     except Exception as err:  # trimesh raises many types for bad files
-        raise fail(f"cannot be read as a mesh ({type(err).__name__}: {err})") from None
-    parts = []
+        raise fail(f"is not a valid {suffix.upper()} file ({type(err).__name__}: {err})"
+                   ) from None
+    parts, dropped, seen = [], 0, 0
     for node in loaded.graph.nodes_geometry:
         transform, name = loaded.graph[node]
         geom = loaded.geometry[name]
         if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
             continue
-        parts.append((_checked(fail, warn, geom, np.asarray(transform, dtype=np.float64)),
-                      _file_material(geom)))
-    if not parts or sum(len(m.faces) for m, _ in parts) == 0:
+        transform = np.asarray(transform, dtype=np.float64)
+        if not np.isfinite(transform).all():
+            raise fail(f"has a NaN or infinite transform on node {name!r}")
+        try:
+            material = _file_material(geom)
+        except (TypeError, ValueError) as err:
+            raise fail(f"material of {name!r} cannot be read ({err})") from None
+        label = getattr(getattr(geom.visual, "material", None), "name", None) or name
+        mesh, degenerate = _checked(fail, warn, geom, transform)
+        seen, dropped = seen + 1, dropped + degenerate
+        if mesh is not None:
+            parts.append((mesh, _checked_material(fail, label, material)))
+    if not seen:
         raise fail("has no triangles")
+    if not parts:  # a warning first would make two lines of one problem
+        raise fail("has no triangles with a non-zero area")
+    if dropped:
+        warn(f"dropped {dropped} degenerate (zero-area) triangles")
+    for note in notes:
+        warnings.warn(printable(f"{scene_file}: {key}: {path}: {note}"), GeometryWarning,
+                      stacklevel=3)
     return parts
 
 
+def _check_obj_text(fail: Callable[[str], SceneError], data: bytes) -> list[str]:
+    """The vertex and face lines of an OBJ file, checked with their line numbers: trimesh
+    would drop a short vertex, and fail on a bad index with an IndexError that says neither
+    which face nor which file. Returns the material libraries (`mtllib`) it names."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise fail(f"is not OBJ text: byte 0x{data[err.start]:02x} at line {line} is not "
+                   "UTF-8") from None
+    lines = text.splitlines()
+    total = sum(1 for line in lines if line.split(maxsplit=1)[:1] == ["v"])
+    seen = 0
+    libraries = []
+    for number, line in enumerate(lines, 1):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "mtllib":
+            libraries += words[1:]
+        elif words[0] == "v":
+            _check_obj_vertex(fail, number, words[1:])
+            seen += 1
+        elif words[0] == "f":
+            _check_obj_face(fail, number, words[1:], seen, total)
+    return libraries
+
+
+def _check_obj_vertex(fail: Callable[[str], SceneError], number: int, words: list[str]
+                      ) -> None:
+    if len(words) < 3:
+        raise fail(f"line {number}: a vertex needs three coordinates, got {len(words)}")
+    for word in words[:3]:
+        try:
+            x = float(word)
+        except ValueError:
+            raise fail(f"line {number}: vertex coordinate {word[:40]!r} is not a number"
+                       ) from None
+        if not math.isfinite(x):
+            raise fail(f"line {number}: has a NaN or infinite vertex coordinate ({word[:40]})")
+
+
+def _check_obj_face(fail: Callable[[str], SceneError], number: int, words: list[str],
+                    seen: int, total: int) -> None:
+    if len(words) < 3:
+        raise fail(f"line {number}: a face needs at least three vertices, got {len(words)}")
+    for word in words:
+        head = word.split("/", 1)[0]
+        try:
+            index = int(head)
+        except ValueError:
+            raise fail(f"line {number}: face index {head[:40]!r} is not an integer") from None
+        # OBJ counts from 1; a negative index counts back from the last vertex read so far
+        absolute = index if index > 0 else seen + index + 1 if index < 0 else 0
+        if not 1 <= absolute <= total:
+            raise fail(f"line {number}: face index {index} is out of range: the file has "
+                       f"{total} vertices")
+
+
+def _checked_material(fail: Callable[[str], SceneError], name: str, material: Material | None
+                      ) -> Material | None:
+    """A material from the mesh file, held to the rules of the scene's own materials."""
+    if material is None:
+        return None
+    colours = {"diffuse": material.diffuse, "specular": material.specular,
+               "ambient": material.m_a, "emissive": material.emissive}
+    for field_name, rgb in colours.items():
+        if not all(math.isfinite(c) and c >= 0 for c in rgb):
+            raise fail(f"material {name!r}: {field_name} must be finite and non-negative, "
+                       f"got {[float(c) for c in rgb]}")
+    if not 0 <= material.shininess <= FLOAT32_LIMIT:
+        raise fail(f"material {name!r}: shininess must be from 0 to {FLOAT32_LIMIT:g}, "
+                   f"got {material.shininess}")
+    return material
+
+
 def _checked(fail: Callable[[str], SceneError], warn: Callable[[str], None],
-             geom: trimesh.Trimesh, transform: np.ndarray) -> TriangleMesh:
+             geom: trimesh.Trimesh, transform: np.ndarray) -> tuple[TriangleMesh | None, int]:
+    """One part of a mesh file, checked and repaired; None if it has only degenerate
+    triangles, with the number of degenerate triangles dropped."""
     positions = np.asarray(geom.vertices, dtype=np.float64)
     faces = np.asarray(geom.faces, dtype=np.int64)
     if not np.isfinite(positions).all():
@@ -137,30 +277,40 @@ def _checked(fail: Callable[[str], SceneError], warn: Callable[[str], None],
     normals = np.asarray(geom.vertex_normals, dtype=np.float64) if from_file else None
     positions = positions @ transform[:3, :3].T + transform[:3, 3]
     if normals is not None:
-        normals = normals @ np.linalg.inv(transform[:3, :3])
+        with np.errstate(invalid="ignore", over="ignore"):  # bad normals: replaced below
+            normals = normals @ np.linalg.inv(transform[:3, :3])
 
     v = positions[faces]
     cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
     scale2 = np.linalg.norm(v[:, 1] - v[:, 0], axis=1) * np.linalg.norm(v[:, 2] - v[:, 0], axis=1)
     degenerate = ~(area2 > 1e-12 * scale2)
-    if degenerate.any():
-        warn(f"dropped {degenerate.sum()} degenerate (zero-area) triangles")
-        faces, cross = faces[~degenerate], cross[~degenerate]
-        if len(faces) == 0:
-            raise fail("has no triangles with a non-zero area")
+    faces, cross = faces[~degenerate], cross[~degenerate]
+    if len(faces) == 0:
+        return None, int(degenerate.sum())
 
     if normals is not None:
-        length = np.linalg.norm(normals, axis=1)
-        bad = ~(length > 1e-12)
-        if bad.any():
-            warn(f"{bad.sum()} NaN or zero-length normals in the file, recomputed from the faces")
+        unit, ok = _unit_rows(normals)
+        if not ok.all():
+            warn(f"{(~ok).sum()} NaN, infinite or zero-length normals in the file, recomputed "
+                 "from the faces")
             normals = None
         else:
-            normals = normals / length[:, None]
+            normals = unit
     if normals is None:
         normals = _area_weighted_normals(len(positions), faces, cross)
-    return TriangleMesh(positions, normals, faces)
+    return TriangleMesh(positions, normals, faces), int(degenerate.sum())
+
+
+def _unit_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each row scaled to unit length, and which rows could be (finite and non-zero). Rows
+    are first divided by their largest component, so that no square under- or overflows."""
+    big = np.max(np.abs(x), axis=1, keepdims=True)
+    ok = (np.isfinite(big) & (big > 0))[:, 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scaled = np.where(ok[:, None], x / np.where(ok[:, None], big, 1.0), 0.0)
+    length = np.linalg.norm(scaled, axis=1, keepdims=True)
+    return np.where(ok[:, None], scaled / np.where(ok[:, None], length, 1.0), 0.0), ok
 
 
 def _area_weighted_normals(count: int, faces: np.ndarray, cross: np.ndarray) -> np.ndarray:
@@ -230,16 +380,17 @@ def _transformed(mesh: TriangleMesh, obj: SceneObject) -> TriangleMesh:
     """Scale, then rotate, then translate; normals by the inverse transpose."""
     rot = rotation_matrix(obj.rotate)
     scale = np.asarray(obj.scale, dtype=np.float64)
-    positions = (mesh.positions * scale) @ rot.T + np.asarray(obj.translate)
-    normals = (mesh.normals / scale) @ rot.T
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return TriangleMesh(positions, normals, mesh.faces)
+    with np.errstate(over="ignore", invalid="ignore"):  # inf or NaN: _check_reach refuses it
+        positions = (mesh.positions * scale) @ rot.T + np.asarray(obj.translate)
+    # min(scale) / scale is the inverse scale times a positive factor: in (0, 1], so a tiny
+    # scale cannot overflow it to inf (normals / 1e-310 would); the direction is the same.
+    normals = (mesh.normals * (scale.min() / scale)) @ rot.T
+    return TriangleMesh(positions, _unit_rows(normals)[0], mesh.faces)
 
 
 def _faceted(mesh: TriangleMesh) -> TriangleMesh:
     """Flat shading: unshared vertices, each carrying its facet's geometric normal."""
     v = mesh.positions[mesh.faces]
-    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n, _ = _unit_rows(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]))
     return TriangleMesh(v.reshape(-1, 3), np.repeat(n, 3, axis=0),
                         np.arange(3 * len(mesh.faces), dtype=np.int64).reshape(-1, 3))

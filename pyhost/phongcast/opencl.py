@@ -34,10 +34,15 @@ class OpenCLError(RuntimeError):
         self.log = log
 
 
+NUMPY_HINT = "--backend numpy renders without OpenCL"
+
+
 def _cl():
     # pyopencl is imported only when OpenCL is used: --backend numpy renders without it.
-    import pyopencl
-
+    try:
+        import pyopencl
+    except ImportError as err:  # no OpenCL ICD loader (libOpenCL.so) on this machine
+        raise OpenCLError(f"pyopencl cannot be loaded ({err}); {NUMPY_HINT}") from None
     return pyopencl
 
 
@@ -82,12 +87,23 @@ def _context(index: int):
     devices = _all_devices()
     if not devices:
         raise OpenCLError("no OpenCL platform found (pocl-binary-distribution provides PoCL's "
-                          "CPU device); --backend numpy renders without OpenCL")
+                          f"CPU device); {NUMPY_HINT}")
     if not 0 <= index < len(devices):
-        raise OpenCLError(f"no OpenCL device {index}: there are {len(devices)} "
-                          "(see 'phongcast devices'); --backend numpy renders without OpenCL")
-    context = cl.Context([devices[index]])
-    return context, cl.CommandQueue(context), devices[index]
+        there = "; ".join(f"{i}: {d.platform.name} / {d.name}" for i, d in enumerate(devices))
+        count = f"{len(devices)} device{'s' if len(devices) > 1 else ''}"
+        raise OpenCLError(f"no OpenCL device {index}: there {'are' if len(devices) > 1 else 'is'}"
+                          f" {count} ({there}); {NUMPY_HINT}")
+    device = devices[index]
+    try:
+        context = cl.Context([device])
+        return context, cl.CommandQueue(context), device
+    except cl.Error as err:
+        raise OpenCLError(f"OpenCL device {index} ({_device_name(device)}) cannot be used: "
+                          f"{err}; {NUMPY_HINT}") from None
+
+
+def _device_name(device) -> str:
+    return f"{device.platform.name} / {device.name}"
 
 
 @dataclass(frozen=True)
@@ -116,16 +132,30 @@ def build_program(device_index: int, source_name: str, options: tuple[str, ...])
     """Build a program of kernels/ once per process; PoCL caches the binary across processes."""
     cl = _cl()
     context, _, device = _context(device_index)
-    source = (KERNEL_DIR / source_name).read_text()
+    try:
+        source = (KERNEL_DIR / source_name).read_text()
+    except OSError as err:  # a broken installation: the kernels are package data
+        raise OpenCLError(f"kernel source {KERNEL_DIR / source_name} cannot be read "
+                          f"({err.strerror}); reinstall phongcast, or {NUMPY_HINT}") from None
     program = cl.Program(context, source)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # pyopencl warns on any non-empty build log
             return program.build(options=list(options))
-    except cl.Error as err:  # its message carries the build log
-        raise OpenCLError(f"building kernels/{source_name} failed on {device.platform.name} / "
-                          f"{device.name}; --backend numpy renders without OpenCL",
-                          log=str(err)) from None
+    except cl.Error as err:
+        raise OpenCLError(f"building kernels/{source_name} failed on {_device_name(device)} "
+                          f"(--verbose shows the build log); {NUMPY_HINT}",
+                          log=_build_log(cl, program, device, err)) from None
+
+
+def _build_log(cl, program, device, err: Exception) -> str:
+    """The compiler's log for `device`; pyopencl's error message as a fallback (it carries the
+    log of every device, with its own prefix)."""
+    try:
+        log = program.get_build_info(device, cl.program_build_info.LOG)
+    except cl.Error:
+        log = ""
+    return log.strip() or str(err)
 
 
 class OpenCLShader:

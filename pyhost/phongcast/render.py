@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .camera import CameraFrame
-from .film import write_exr, write_png
+from .film import all_or_nothing, write_exr, write_png
 from .geometry import SceneGeometry, build_geometry
 from .hits import HitBuffer, Tracer, trace_primary
 from .opencl import OpenCLShader
@@ -92,19 +92,32 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
 
 def check_outputs(scene: Scene, *outputs: Path | None) -> None:
     """Refuse, before rendering, outputs that would overwrite an input or cannot be written."""
-    inputs = {scene.path.resolve()} | {o.mesh.resolve() for o in scene.objects if o.mesh}
-    for out in outputs:
-        if out is None:
-            continue
-        if out.resolve() in inputs:
+    inputs = [scene.path] + [o.mesh for o in scene.objects if o.mesh]
+    given = [out for out in outputs if out is not None]
+    for i, out in enumerate(given):
+        if any(_same_file(out, path) for path in inputs):
             raise SceneError(out, "", "is an input of this render; refusing to overwrite it")
+        if any(_same_file(out, other) for other in given[:i]):
+            raise SceneError(out, "", "is given as two outputs; each needs its own file")
         folder = out.parent
+        if folder.exists() and not folder.is_dir():
+            raise SceneError(out, "", f"cannot be written: {folder} is a file, not a folder")
         if not folder.is_dir():
             raise SceneError(out, "", f"cannot be written: no folder {folder}")
         if not os.access(folder, os.W_OK):
             raise SceneError(out, "", f"cannot be written: folder {folder} is not writable")
         if out.is_dir():
             raise SceneError(out, "", "is a directory")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """The same file by name or through a link (symbolic or hard)."""
+    try:
+        if a.resolve() == b.resolve():
+            return True
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except (OSError, RuntimeError, ValueError):  # a symlink loop, a NUL in a name
+        return False
 
 
 def metadata(result: RenderResult, precision: str) -> dict[str, str]:
@@ -122,7 +135,8 @@ def metadata(result: RenderResult, precision: str) -> dict[str, str]:
 def write_outputs(result: RenderResult, exr: Path, png: Path | None = None,
                   exposure: float = 0.0, precision: str = "fast") -> None:
     start = time.perf_counter()
-    write_exr(exr, result.layers, metadata(result, precision))
-    if png is not None:
-        write_png(png, result.layers.beauty, exposure)
+    with all_or_nothing():  # a failed PNG leaves the earlier EXR too
+        write_exr(exr, result.layers, metadata(result, precision))
+        if png is not None:
+            write_png(png, result.layers.beauty, exposure)
     result.seconds["write"] = time.perf_counter() - start

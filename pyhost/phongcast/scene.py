@@ -6,9 +6,13 @@ raises `SceneError` naming the file, the key path (`lights[2].outer_angle`) and 
 
 from __future__ import annotations
 
+import datetime
 import difflib
 import math
+import re
+import stat
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -22,6 +26,38 @@ DEFAULT_MEMORY_BUDGET = 8 * 2**30  # bytes; raised with --memory-budget
 # What one pixel costs at the peak of a render: the hit buffer (16 B), the seven output layers
 # (beauty RGBA, four RGB terms, Z, N: 80 B), the EXR writer's copy of them (80 B) and slack.
 BYTES_PER_PIXEL = 192
+# The fast shader and the EXR are float32 (largest 3.4e38): a shininess or a pixel beyond this
+# would become inf, and inf * 0 a NaN.
+FLOAT32_LIMIT = 1e38
+# How far from the camera geometry and lights may be: the float32 shader squares distances,
+# and (1e18)^2 * 3 stays below float32's largest.
+REACH_LIMIT = 1e18
+# Directions are normalized in float64 by sqrt(x.x): beyond these lengths x.x under- or
+# overflows and the unit vector is NaN.
+MIN_LENGTH, MAX_LENGTH = 1e-100, 1e100
+
+
+def _escape_char(c: str) -> str:
+    code = ord(c)
+    return f"\\u{code:04x}" if code <= 0xFFFF else f"\\U{code:08x}"
+
+
+def printable(text: str) -> str:
+    """`text` with each non-printable character (line breaks included) as an escape: a message
+    stays one line whatever a file name or a key holds."""
+    return "".join(c if c.isprintable() else _escape_char(c) for c in text)
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def key_name(name: str) -> str:
+    """One key of a key path as TOML writes it: bare if it can be, else quoted and escaped."""
+    if _BARE_KEY.fullmatch(name):
+        return name
+    quoted = "".join("\\" + c if c in '"\\' else c if c.isprintable() else _escape_char(c)
+                     for c in name)
+    return f'"{quoted}"'
 
 
 class SceneError(ValueError):
@@ -30,7 +66,36 @@ class SceneError(ValueError):
     def __init__(self, file: Path | str, key: str, message: str) -> None:
         self.file, self.key, self.message = str(file), key, message
         where = f"{self.file}: {key}: " if key else f"{self.file}: "
-        super().__init__(where + message)
+        super().__init__(printable(where + message))
+
+
+class UnreadableFile(Exception):
+    """Why an input file (a scene, a mesh) cannot be read; the caller adds where it is named."""
+
+
+def read_input(path: Path, what: str) -> bytes:
+    """The bytes of a regular file, or UnreadableFile saying why not. A FIFO or a device would
+    block or never end, so only regular files are read."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise UnreadableFile("no such file") from None
+    except NotADirectoryError:
+        raise UnreadableFile("no such file (a folder in its path is a file)") from None
+    except (OSError, ValueError) as err:  # ValueError: a NUL byte in the name
+        raise UnreadableFile(f"cannot be read: {_os_reason(err)}") from None
+    if stat.S_ISDIR(mode):
+        raise UnreadableFile(f"is a directory, not a {what}")
+    if not stat.S_ISREG(mode):
+        raise UnreadableFile(f"is not a regular file, not a {what}")
+    try:
+        return path.read_bytes()
+    except OSError as err:
+        raise UnreadableFile(f"cannot be read: {_os_reason(err)}") from None
+
+
+def _os_reason(err: Exception) -> str:
+    return getattr(err, "strerror", None) or str(err)
 
 
 @dataclass(frozen=True)
@@ -114,6 +179,9 @@ SHAPE_DEFAULTS: dict[str, dict[str, Any]] = {
     "torus": {"major_radius": 1.0, "minor_radius": 0.25},
     "cylinder": {"radius": 0.5, "height": 1.0},
 }
+_TOP_KEYS = {"ambient", "background", "image", "camera", "materials", "objects", "lights"}
+_CAMERA_KEYS = {"position", "look_at", "up", "fov"}
+_MATERIAL_KEYS = {"diffuse", "specular", "shininess", "ambient", "emissive"}
 _OBJECT_KEYS = {"mesh", "shape", "material", "smooth", "translate", "rotate", "scale"}
 _LIGHT_KEYS = {
     "point": {"type", "position", "color", "specular", "intensity", "range"},
@@ -124,25 +192,53 @@ _LIGHT_KEYS = {
 _REQUIRED = object()
 
 
+def _owners(keys_of: dict[str, Iterable[str]]) -> dict[str, list[str]]:
+    """For each key, the kinds (light types, shapes) that take it."""
+    owners: dict[str, list[str]] = {}
+    for kind, keys in keys_of.items():
+        for key in keys:
+            owners.setdefault(key, []).append(kind)
+    return owners
+
+
+_LIGHT_KEY_OWNERS = _owners(_LIGHT_KEYS)
+_SHAPE_KEY_OWNERS = _owners(SHAPE_DEFAULTS)
+
+
 class _Table:
     """One TOML table being read: typed getters with defaults, and a check for unknown keys."""
 
-    def __init__(self, file: Path, path: str, value: Any, allowed: set[str]) -> None:
+    def __init__(self, file: Path, path: str, value: Any, allowed: Iterable[str] | None = None
+                 ) -> None:
         self.file, self.path = file, path
         if not isinstance(value, dict):
             raise SceneError(file, path or "(top level)", f"must be a table, got {_kind(value)}")
         self.data = value
-        for key in value:
-            if key not in allowed:
-                near = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.6)
-                hint = f" (did you mean '{near[0]}'?)" if near else ""
-                raise SceneError(file, self.key(key), f"unknown key{hint}")
+        if allowed is not None:
+            self.only(allowed)
+
+    def only(self, allowed: Iterable[str], elsewhere: dict[str, str] | None = None) -> None:
+        """Refuse keys outside `allowed`, suggesting the nearest one: a typo must not render a
+        different picture. `elsewhere` explains keys that belong to another light type or
+        shape."""
+        allowed = sorted(allowed)
+        for key in self.data:
+            if key in allowed:
+                continue
+            if elsewhere and key in elsewhere:
+                raise self.error(key, elsewhere[key])
+            near = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+            hint = (f"did you mean '{near[0]}'?" if near
+                    else f"the keys here are {', '.join(allowed)}")
+            raise self.error(key, f"unknown key ({hint})")
 
     def key(self, name: str) -> str:
-        return f"{self.path}.{name}" if self.path else name
+        return f"{self.path}.{key_name(name)}" if self.path else key_name(name)
 
-    def error(self, name: str, message: str) -> SceneError:
-        return SceneError(self.file, self.key(name), message)
+    def error(self, name: str, message: str, index: int | None = None) -> SceneError:
+        """The error of key `name`, or of its element `index` (`position[1]`)."""
+        key = self.key(name) if index is None else f"{self.key(name)}[{index}]"
+        return SceneError(self.file, key, message)
 
     def _get(self, name: str, default: Any) -> Any:
         if name in self.data:
@@ -164,28 +260,47 @@ class _Table:
             raise self.error(name, f"must be at most {_fmt(hi)}, got {_fmt(x)}")
         return x
 
+    def between(self, name: str, default: float, lo: float, hi: float, lo_name: str = ""
+                ) -> float:
+        """A number in [lo, hi]; `lo_name` names the key the lower bound comes from."""
+        x = self.number(name, default)
+        if not lo <= x <= hi:
+            low = f"{lo_name} ({_fmt(lo)})" if lo_name else _fmt(lo)
+            raise self.error(name, f"must be between {low} and {_fmt(hi)}, got {_fmt(x)}")
+        return x
+
     def integer(self, name: str, default: Any, lo: int, hi: int) -> int:
         value = self._get(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(name, f"must be an integer, got {_kind(value)}")
         if not lo <= value <= hi:
-            raise self.error(name, f"must be from {lo} to {hi}, got {value}")
+            raise self.error(name, f"must be from {lo} to {hi}, got {_fmt_int(value)}")
         return value
 
     def _as_vec3(self, name: str, value: Any, *, scalar: bool = False) -> Vec3:
-        if scalar and isinstance(value, int | float) and not isinstance(value, bool):
+        if scalar and _is_number(value):
             x = _finite(self, name, value)
             return (x, x, x)
         if not isinstance(value, list) or len(value) != 3:
-            raise self.error(name, f"must be a list of three numbers, got {_kind(value)}")
-        return tuple(_finite(self, f"{name}[{i}]", c) for i, c in enumerate(value))  # type: ignore[return-value]
+            wanted = "a number or a list of three numbers" if scalar else \
+                "a list of three numbers"
+            raise self.error(name, f"must be {wanted}, got {_kind(value)}")
+        return tuple(_finite(self, name, c, i) for i, c in enumerate(value))  # type: ignore[return-value]
 
-    def vec3(self, name: str, default: Any = _REQUIRED, *, nonzero: bool = False) -> Vec3:
+    def vec3(self, name: str, default: Any = _REQUIRED) -> Vec3:
         if name not in self.data:
             return self._get(name, default)
-        xyz = self._as_vec3(name, self.data[name])
-        if nonzero and not any(xyz):
-            raise self.error(name, "must have a non-zero length")
+        return self._as_vec3(name, self.data[name])
+
+    def direction(self, name: str, default: Any = _REQUIRED) -> Vec3:
+        """A vector that is normalized later: its length must survive float64 squaring."""
+        xyz = self.vec3(name, default)
+        length = math.hypot(*xyz)
+        if length == 0:
+            raise self.error(name, f"must have a non-zero length, got {_fmt_value(xyz)}")
+        if not MIN_LENGTH <= length <= MAX_LENGTH:
+            raise self.error(name, f"must have a length from {_fmt(MIN_LENGTH)} to "
+                                   f"{_fmt(MAX_LENGTH)}, got {_fmt(length)}")
         return xyz
 
     def color(self, name: str, default: Vec3 | None, *, grey: bool = False) -> Vec3 | None:
@@ -193,7 +308,7 @@ class _Table:
             return default
         rgb = self._as_vec3(name, self.data[name], scalar=grey)
         if min(rgb) < 0:
-            raise self.error(name, f"colours must be non-negative, got {list(rgb)}")
+            raise self.error(name, f"colours must be non-negative, got {_fmt_value(rgb)}")
         return rgb
 
     def positive_vec3(self, name: str, default: Vec3) -> Vec3:
@@ -218,32 +333,59 @@ class _Table:
         return value
 
 
-def _finite(table: _Table, name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise table.error(name, f"must be a number, got {_kind(value)}")
-    if not math.isfinite(value):
-        raise table.error(name, f"must be finite, got {value}")
-    return float(value)
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _finite(table: _Table, name: str, value: Any, index: int | None = None) -> float:
+    if not _is_number(value):
+        raise table.error(name, f"must be a number, got {_kind(value)}", index)
+    try:
+        x = float(value)
+    except OverflowError:  # TOML integers have no size limit in tomllib
+        raise table.error(name, f"must be finite, got {_fmt_int(value)}", index) from None
+    if not math.isfinite(x):
+        raise table.error(name, f"must be finite, got {x}", index)
+    return x
 
 
 def _kind(value: Any) -> str:
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
     if isinstance(value, str):
-        return f"string {value!r}"
+        return f"string {_short(repr(value))}"
     if isinstance(value, list):
         return f"a list of {len(value)}"
     if isinstance(value, dict):
         return "a table"
-    return f"{type(value).__name__} {value!r}"
+    if isinstance(value, int):
+        return f"integer {_fmt_int(value)}"
+    if isinstance(value, datetime.date | datetime.time):
+        return f"{type(value).__name__} {value.isoformat()}"
+    return f"{type(value).__name__} {_short(repr(value))}"
+
+
+def _short(text: str, limit: int = 60) -> str:
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
+def _fmt_int(value: int) -> str:
+    digits = len(str(abs(value)))
+    return str(value) if digits <= 20 else f"an integer of {digits} digits"
+
+
 def _fmt_value(value: Any) -> str:
-    return str(value) if isinstance(value, list) else _fmt(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_fmt(c) if _is_number(c) else repr(c) for c in value) + "]"
+    return _fmt(value)
+
+
+def _fmt_bytes(n: float) -> str:
+    return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.1f} MiB"
 
 
 def check_image_size(file: Path | str, width: int, height: int,
@@ -253,11 +395,11 @@ def check_image_size(file: Path | str, width: int, height: int,
         if isinstance(value, bool) or not isinstance(value, int):
             raise SceneError(file, name, f"must be an integer, got {_kind(value)}")
         if not 1 <= value <= MAX_SIDE:
-            raise SceneError(file, name, f"must be from 1 to {MAX_SIDE}, got {value}")
+            raise SceneError(file, name, f"must be from 1 to {MAX_SIDE}, got {_fmt_int(value)}")
     need = width * height * BYTES_PER_PIXEL
     if need > budget:
-        raise SceneError(file, "image", f"{width}x{height} needs about {need / 2**30:.1f} GiB, "
-                                        f"over the memory budget of {budget / 2**30:.1f} GiB "
+        raise SceneError(file, "image", f"{width}x{height} needs about {_fmt_bytes(need)}, "
+                                        f"over the memory budget of {_fmt_bytes(budget)} "
                                         "(raise it with --memory-budget)")
 
 
@@ -265,45 +407,104 @@ def load_scene(path: Path | str, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
     """Read and validate a scene file. Mesh files are checked later, when they are loaded."""
     path = Path(path)
     try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise SceneError(path, "", "no such file") from None
-    except IsADirectoryError:
-        raise SceneError(path, "", "is a directory, not a scene file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise SceneError(path, "", f"cannot be read: {err}") from None
+        data = read_input(path, "scene file")
+    except UnreadableFile as err:
+        raise SceneError(path, "", str(err)) from None
+    return parse_scene(parse_toml(path, data), path, budget)
+
+
+def parse_toml(path: Path, data: bytes) -> dict[str, Any]:
+    """TOML bytes to a document; every syntax error says where, as line and column."""
     try:
-        doc = tomllib.loads(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line, column = _line_column(data, err.start)
+        raise SceneError(path, "", f"is not UTF-8 text (TOML must be): byte 0x{data[err.start]:02x}"
+                                   f" at line {line}, column {column}") from None
+    text = text.removeprefix("\ufeff")  # an editor's byte-order mark is no part of the TOML
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise SceneError(path, "", f"TOML syntax error: {err}") from None
-    return parse_scene(doc, path, budget)
+        raise SceneError(path, "", f"TOML syntax error: {_located(str(err), text)}") from None
+    except ValueError:  # an integer longer than Python converts (4300 digits)
+        where = re.search(r"[0-9_]{4300,}", text)
+        at = _line_column(text, where.start()) if where else None
+        place = f" (at line {at[0]}, column {at[1]})" if at else ""
+        raise SceneError(path, "", f"TOML syntax error: an integer too long to read{place}"
+                         ) from None
+    except RecursionError:
+        raise SceneError(path, "", "TOML syntax error: arrays or tables nested too deeply "
+                                   "to read") from None
+
+
+def _located(message: str, text: str) -> str:
+    """tomllib says "at end of document" where the end is the place: say its line and column,
+    as its other messages do."""
+    if not message.endswith("(at end of document)"):
+        return message
+    line, column = _line_column(text, len(text))
+    return message.removesuffix("(at end of document)") + \
+        f"(at end of document, line {line}, column {column})"
+
+
+def _line_column(text: str | bytes, index: int) -> tuple[int, int]:
+    newline = "\n" if isinstance(text, str) else b"\n"
+    line = text.count(newline, 0, index) + 1
+    return line, index - (text.rfind(newline, 0, index) + 1) + 1
 
 
 def parse_scene(doc: dict[str, Any], path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
-    top = _Table(path, "", doc, {"ambient", "background", "image", "camera", "materials",
-                                 "objects", "lights"})
-    image = _Table(path, "image", doc.get("image", {}), {"width", "height"})
+    top = _Table(path, "", doc, _TOP_KEYS)
+    image = _Table(path, "image", top._get("image", {}), {"width", "height"})
     width = image.integer("width", 640, 1, MAX_SIDE)
     height = image.integer("height", 480, 1, MAX_SIDE)
     check_image_size(path, width, height, budget)
 
-    camera = _parse_camera(_Table(path, "camera", top._get("camera", _REQUIRED),
-                                  {"position", "look_at", "up", "fov"}))
+    camera = _parse_camera(_Table(path, "camera", top._get("camera", _REQUIRED), _CAMERA_KEYS))
 
-    mats_table = _Table(path, "materials", doc.get("materials", {}), set(doc.get("materials", {})))
-    materials = {name: _parse_material(_Table(path, f"materials.{name}", value,
-                                              {"diffuse", "specular", "shininess", "ambient",
-                                               "emissive"}))
+    mats_table = _Table(path, "materials", top._get("materials", {}))
+    materials = {name: _parse_material(_Table(path, mats_table.key(name), value, _MATERIAL_KEYS))
                  for name, value in mats_table.data.items()}
 
     objects = tuple(_parse_object(path, f"objects[{i}]", value, materials)
                     for i, value in enumerate(_array(top, "objects")))
-    lights = tuple(_parse_light(path, f"lights[{i}]", value)
+    lights = tuple(_parse_light(path, f"lights[{i}]", value, camera)
                    for i, value in enumerate(_array(top, "lights")))
+    ambient = top.color("ambient", (0.0, 0.0, 0.0))
+    background = top.color("background", (0.0, 0.0, 0.0))
+    if max(background) > FLOAT32_LIMIT:
+        raise top.error("background", f"must be at most {_fmt(FLOAT32_LIMIT)} (float32 output),"
+                                      f" got {_fmt_value(background)}")
+    keyed = [("", Material())] + [(mats_table.key(n), m) for n, m in materials.items()]
+    check_brightness(path, lights, ambient, keyed)
     return Scene(path=path, camera=camera, width=width, height=height, materials=materials,
-                 objects=objects, lights=lights,
-                 ambient=top.color("ambient", (0.0, 0.0, 0.0)),
-                 background=top.color("background", (0.0, 0.0, 0.0)))
+                 objects=objects, lights=lights, ambient=ambient, background=background)
+
+
+def check_brightness(file: Path | str, lights: Iterable[Light], ambient: Vec3,
+                     materials: list[tuple[str, Material]]) -> None:
+    """Refuse a scene whose brightest possible pixel would overflow float32, the type of the
+    fast shader and of the EXR: an inf there becomes a NaN at the first multiplication by 0.
+
+    The bound is the model's (lighting.md) with every cosine, window, cone and highlight at
+    1 and each point light at DISTANCE_FLOOR; factors below 1 count as 1, so that no partial
+    product in the shader exceeds it either. `materials` pairs each material with its key path.
+    """
+    from .shading import DISTANCE_FLOOR  # shading imports this module
+
+    reflect = max([1.0] + [max(*m.diffuse, *m.specular, *m.m_a) for _, m in materials])
+    terms: list[tuple[float, str]] = []
+    for i, light in enumerate(lights):
+        nearest = 1.0 if light.kind == "directional" else DISTANCE_FLOOR**2
+        colour = max(1.0, *light.color, *light.s_s)
+        terms.append((light.intensity / nearest * colour * reflect, f"lights[{i}].intensity"))
+    terms.append((max(1.0, *ambient) * reflect, "ambient"))
+    terms += [(max(m.emissive), f"{key}.emissive") for key, m in materials if key]
+    total = sum(bound for bound, _ in terms)
+    if not total <= FLOAT32_LIMIT:
+        _, key = max(terms)
+        raise SceneError(file, key, f"could make a pixel {total:.3g} bright, beyond the "
+                                    f"{_fmt(FLOAT32_LIMIT)} that float32 images hold")
 
 
 def _array(top: _Table, name: str) -> list[Any]:
@@ -316,90 +517,110 @@ def _array(top: _Table, name: str) -> list[Any]:
 def _parse_camera(t: _Table) -> Camera:
     position = t.vec3("position")
     look_at = t.vec3("look_at", (0.0, 0.0, 0.0))
-    up = t.vec3("up", (0.0, 1.0, 0.0), nonzero=True)
+    up = t.direction("up", (0.0, 1.0, 0.0))
     fov = t.number("fov", 40.0)
     if not 0 < fov < 180:
         raise t.error("fov", f"must be strictly between 0 and 180, got {_fmt(fov)}")
     forward = [a - b for a, b in zip(look_at, position, strict=True)]
-    if not any(forward):
-        raise t.error("look_at", f"must differ from camera.position, both are {list(position)}")
-    f = _normalized(forward)
-    u = _normalized(list(up))
+    distance = math.hypot(*forward)
+    if distance == 0:
+        raise t.error("look_at", f"must differ from camera.position, both are "
+                                 f"{_fmt_value(position)}")
+    if not MIN_LENGTH <= distance <= MAX_LENGTH:  # the view direction is look_at - position
+        raise t.error("look_at", f"must be from {_fmt(MIN_LENGTH)} to {_fmt(MAX_LENGTH)} away "
+                                 f"from camera.position, got {_fmt(distance)}")
+    f = [c / distance for c in forward]
+    u = [c / math.hypot(*up) for c in up]
     cross = (u[1] * f[2] - u[2] * f[1], u[2] * f[0] - u[0] * f[2], u[0] * f[1] - u[1] * f[0])
-    if math.sqrt(sum(c * c for c in cross)) < 1e-6:
-        raise t.error("up", f"must not be parallel to the view direction {list(forward)}")
+    if math.hypot(*cross) < 1e-6:
+        raise t.error("up", f"must not be parallel to the view direction (look_at - position "
+                            f"= {_fmt_value(forward)}), got {_fmt_value(up)}")
     return Camera(position=position, look_at=look_at, up=up, fov=fov)
-
-
-def _normalized(v: list[float]) -> list[float]:
-    n = math.sqrt(sum(c * c for c in v))
-    return [c / n for c in v]
 
 
 def _parse_material(t: _Table) -> Material:
     return Material(diffuse=t.color("diffuse", (0.8, 0.8, 0.8)),
                     specular=t.color("specular", (0.0, 0.0, 0.0), grey=True),
-                    shininess=t.number("shininess", 32.0, lo=0.0),
+                    shininess=t.number("shininess", 32.0, lo=0.0, hi=FLOAT32_LIMIT),
                     ambient=t.color("ambient", None),
                     emissive=t.color("emissive", (0.0, 0.0, 0.0)))
 
 
 def _parse_object(file: Path, path: str, value: Any, materials: dict[str, Material]
                   ) -> SceneObject:
-    if not isinstance(value, dict):
-        raise SceneError(file, path, f"must be a table, got {_kind(value)}")
-    shape = value.get("shape")
-    allowed = _OBJECT_KEYS | set(SHAPE_DEFAULTS.get(shape, {})) if isinstance(shape, str) \
-        else _OBJECT_KEYS
-    t = _Table(file, path, value, allowed)
+    t = _Table(file, path, value)
+    t.only(_OBJECT_KEYS | set(_SHAPE_KEY_OWNERS))  # typos first: `shap` is not "no shape"
     mesh, shape = t.string("mesh", None), t.string("shape", None)
-    if (mesh is None) == (shape is None):
-        raise t.error("shape", "an object needs exactly one of 'shape' and 'mesh'")
+    if mesh is not None and shape is not None:
+        raise SceneError(file, path, "has both 'shape' and 'mesh'; an object has exactly one")
+    if mesh is None and shape is None:
+        raise SceneError(file, path, "has neither 'shape' nor 'mesh'; an object has exactly one")
     if shape is not None and shape not in SHAPES:
-        raise t.error("shape", f"must be one of {', '.join(SHAPES)}, got {shape!r}")
-    params: dict[str, Any] = {}
-    for name, default in SHAPE_DEFAULTS.get(shape, {}).items():
-        if name == "subdivisions":
-            params[name] = t.integer(name, default, 0, 8)
-        elif name == "extents":
-            params[name] = t.positive_vec3(name, default)
-        else:
-            params[name] = t.number(name, default, lo=0.0, lo_open=True)
+        raise t.error("shape", f"must be one of {', '.join(SHAPES)}, got {_kind(shape)}"
+                               f"{_did_you_mean(shape, SHAPES)}")
+    if mesh is not None and (not mesh or "\x00" in mesh):
+        raise t.error("mesh", f"must name a mesh file, got {_kind(mesh)}")
+    params = SHAPE_DEFAULTS.get(shape, {})
+    t.only(_OBJECT_KEYS | set(params),
+           {key: f"{'a mesh' if mesh else f'a {shape}'} has no {key} "
+                 f"({', '.join(owners)} {'has' if len(owners) == 1 else 'have'} one)"
+            for key, owners in _SHAPE_KEY_OWNERS.items()})
     material = t.string("material", None)
     if material is not None and material not in materials:
-        known = ", ".join(sorted(materials)) or "none are defined"
-        raise t.error("material", f"names no material in [materials] ({known}), got {material!r}")
+        known = ", ".join(key_name(name) for name in sorted(materials)) or "none are defined"
+        raise t.error("material", f"names no material in [materials] ({known}), got "
+                                  f"{_short(repr(material))}{_did_you_mean(material, materials)}")
     return SceneObject(mesh=None if mesh is None else (file.parent / mesh),
-                       shape=shape, shape_params=params, material=material,
+                       shape=shape, shape_params=_shape_params(t, params), material=material,
                        smooth=t.boolean("smooth", True),
                        translate=t.vec3("translate", (0.0, 0.0, 0.0)),
                        rotate=t.vec3("rotate", (0.0, 0.0, 0.0)),
                        scale=t.positive_vec3("scale", (1.0, 1.0, 1.0)), key=path)
 
 
-def _parse_light(file: Path, path: str, value: Any) -> Light:
-    if not isinstance(value, dict):
-        raise SceneError(file, path, f"must be a table, got {_kind(value)}")
-    kind = value.get("type")
+def _shape_params(t: _Table, defaults: dict[str, Any]) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for name, default in defaults.items():
+        if name == "subdivisions":
+            params[name] = t.integer(name, default, 0, 8)
+        elif name == "extents":
+            params[name] = t.positive_vec3(name, default)
+        else:
+            params[name] = t.number(name, default, lo=0.0, lo_open=True)
+    return params
+
+
+def _did_you_mean(word: str, choices: Iterable[str]) -> str:
+    near = difflib.get_close_matches(word, sorted(choices), n=1, cutoff=0.6)
+    return f" (did you mean '{near[0]}'?)" if near else ""
+
+
+def _parse_light(file: Path, path: str, value: Any, camera: Camera) -> Light:
+    t = _Table(file, path, value)
+    t.only(_LIGHT_KEY_OWNERS)  # typos first: `typ` is not "no type"
+    kind = t._get("type", None)
     if kind is None:
-        raise SceneError(file, f"{path}.type", f"is required: one of {', '.join(LIGHT_KINDS)}")
+        raise t.error("type", f"is required: one of {', '.join(LIGHT_KINDS)}")
     if kind not in LIGHT_KINDS:
-        raise SceneError(file, f"{path}.type",
-                         f"must be one of {', '.join(LIGHT_KINDS)}, got {_kind(kind)}")
-    t = _Table(file, path, value, _LIGHT_KEYS[kind])
+        hint = _did_you_mean(kind, LIGHT_KINDS) if isinstance(kind, str) else ""
+        raise t.error("type", f"must be one of {', '.join(LIGHT_KINDS)}, got {_kind(kind)}{hint}")
+    t.only(_LIGHT_KEYS[kind], {key: f"a {kind} light has no {key} (only "
+                                    f"{' and '.join(k for k in owners)} lights have one)"
+                               for key, owners in _LIGHT_KEY_OWNERS.items()})
     common = {"color": t.color("color", (1.0, 1.0, 1.0)),
               "specular": t.color("specular", None),
               "intensity": t.number("intensity", 1.0, lo=0.0)}
     if kind == "directional":
-        return Light(kind=kind, direction=t.vec3("direction", nonzero=True), **common)
+        return Light(kind=kind, direction=t.direction("direction"), **common)
     position = t.vec3("position")
+    reach = math.hypot(*(a - b for a, b in zip(position, camera.position, strict=True)))
+    if not reach <= REACH_LIMIT:
+        raise t.error("position", f"is {_fmt(reach)} from the camera; lights must be within "
+                                  f"{_fmt(REACH_LIMIT)} of it (the shader is float32)")
     light_range = t.number("range", None, lo=0.0, lo_open=True)
     if kind == "point":
         return Light(kind=kind, position=position, range=light_range, **common)
-    outer = t.number("outer_angle", 45.0, lo=0.0, hi=90.0)
-    inner = t.number("inner_angle", 0.0, lo=0.0, hi=90.0)
-    if inner > outer:
-        raise t.error("outer_angle", f"must be between inner_angle ({_fmt(inner)}) and 90, "
-                                     f"got {_fmt(outer)}")
-    return Light(kind=kind, position=position, direction=t.vec3("direction", nonzero=True),
+    inner = t.between("inner_angle", 0.0, 0.0, 90.0)
+    outer = t.between("outer_angle", 45.0, inner, 90.0, lo_name="inner_angle")
+    return Light(kind=kind, position=position, direction=t.direction("direction"),
                  range=light_range, inner_angle=inner, outer_angle=outer, **common)
