@@ -110,7 +110,37 @@ def _parser() -> argparse.ArgumentParser:
         description="List the OpenCL devices; '*' marks the one render uses by default.",
         epilog="example: phongcast devices")
     d.set_defaults(run=_devices)
+
+    b = commands.add_parser(
+        "bench", help="measure every shading method: speed, accuracy, the memory floor",
+        description="Benchmark every shading method on the same hit buffers in one run (median "
+                    "of repeated runs after a warm-up, error against the float64 reference, "
+                    "time as a multiple of the memory floor), with sweeps of image size, "
+                    "lights, shininess and mesh size. Writes DIR/bench.json and charts.",
+        epilog="example: phongcast bench --quick -o bench-results")
+    b.add_argument("-o", "--output", type=Path, default=Path("bench-results"), metavar="DIR",
+                   help="folder for bench.json and the charts (default: bench-results)")
+    b.add_argument("--quick", action="store_true",
+                   help="small sizes and few repeats: about a minute at most")
+    b.add_argument("--no-charts", action="store_true", help="write the JSON only")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.set_defaults(run=_bench)
     return parser
+
+
+def _bench(args: argparse.Namespace) -> int:
+    if args.output.exists() and not args.output.is_dir():
+        raise SceneError(args.output, "", "is a file, not a folder for the results")
+    charts = not args.no_charts
+    if charts:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise SceneError(args.output, "", "charts need matplotlib: pip install "
+                                              "'phongcast[bench]', or pass --no-charts") from None
+    from .bench.run import main as bench_main
+
+    return bench_main(args.output, args.quick, charts, args.quiet)
 
 
 def _render(args: argparse.Namespace) -> int:
