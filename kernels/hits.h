@@ -1,5 +1,6 @@
 // Reading a block of VW pixels: the hit buffer (pyhost/phongcast/hits.py: t, prim, u, v, one
-// array each) and, per lane, the triangle and material each pixel hit.
+// array each) and, per lane, the triangle and material each pixel hit. Triangles are int4
+// records (three vertex indices, the material index), so one load per lane fetches both.
 #ifndef PHONGCAST_HITS_H
 #define PHONGCAST_HITS_H
 
@@ -47,12 +48,15 @@ inline vec3 lanes_vec3(vec3_lanes a) {
     return v3(a.x.v, a.y.v, a.z.v);
 }
 
-// The three corners' positions and normals of each lane's triangle. A block inside one large
-// triangle (a floor, a wall: the common case) reads them once; misses read triangle 0.
+// The three corners' positions and normals of each lane's triangle, and its material. A block
+// inside one large triangle (a floor, a wall: the common case) reads them once; misses read
+// triangle 0.
 inline void gather_triangles(__global const float *positions, __global const float *normals,
-                             __global const int *faces, int_lanes prim, vec3 *p, vec3 *nv) {
+                             __global const int4 *triangles, int_lanes prim, vec3 *p, vec3 *nv,
+                             int_lanes *material) {
     if (all(prim.v == (intv)(prim.s[0]))) {
-        int3 f = vload3(max(prim.s[0], 0), faces);
+        int4 f = triangles[max(prim.s[0], 0)];
+        material->v = (intv)(f.w);
         int corner[3] = {f.x, f.y, f.z};
         for (int c = 0; c < 3; ++c) {
             real3 a = convert_real3(vload3(corner[c], positions));
@@ -64,7 +68,8 @@ inline void gather_triangles(__global const float *positions, __global const flo
     }
     vec3_lanes pl[3], nl[3];
     for (int k = 0; k < VW; ++k) {
-        int3 f = vload3(max(prim.s[k], 0), faces);
+        int4 f = triangles[max(prim.s[k], 0)];
+        material->s[k] = f.w;
         int corner[3] = {f.x, f.y, f.z};
         for (int c = 0; c < 3; ++c) {
             set_lane(&pl[c], k, convert_real3(vload3(corner[c], positions)));
@@ -77,11 +82,13 @@ inline void gather_triangles(__global const float *positions, __global const flo
     }
 }
 
-// Position, normal and view vector at each lane's hit.
+// Position, normal and view vector at each lane's hit; the material index of each lane's
+// triangle into `material`.
 inline Surface surface_at(__global const float *positions, __global const float *normals,
-                          __global const int *faces, int_lanes prim, realv u, realv v) {
+                          __global const int4 *triangles, int_lanes prim, realv u, realv v,
+                          int_lanes *material) {
     vec3 p[3], nv[3];
-    gather_triangles(positions, normals, faces, prim, p, nv);
+    gather_triangles(positions, normals, triangles, prim, p, nv, material);
     vec3 ng = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
     Surface s;
     s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
@@ -101,13 +108,9 @@ inline PhongMaterial material_row(__global const real *row) {
     return m;
 }
 
-// The material of each lane's triangle. A block inside one object, the common case, has one
-// material: it is read once.
-inline PhongMaterial material_at(__global const real *table, __global const int *face_material,
-                                 int_lanes prim) {
-    int_lanes id;
-    for (int k = 0; k < VW; ++k)
-        id.s[k] = face_material[max(prim.s[k], 0)];
+// The material of each lane. A block inside one object, the common case, has one material:
+// it is read once.
+inline PhongMaterial material_at(__global const real *table, int_lanes id) {
     if (all(id.v == (intv)(id.s[0])))
         return material_row(table + id.s[0] * MATERIAL_FIELDS);
     vec3_lanes d, sp, a, e;

@@ -30,7 +30,7 @@ typedef struct {
 inline realv distance_window(realv d, real inv_range) {
     realv x = d * inv_range;
     realv x2 = x * x;
-    realv w = fmax(R(1) - x2 * x2, R(0));  // x >= 0, so 1 - x^4 <= 1
+    realv w = at_least(R(1) - x2 * x2, R(0));  // x >= 0, so 1 - x^4 <= 1
     return w * w;
 }
 
@@ -42,7 +42,7 @@ inline realv inverse_square(realv d) {
 // clamp((cd - cos(outer)) / max(cos(inner) - cos(outer), 1e-4), 0, 1)^2; the host stores the
 // reciprocal of the floored width.
 inline realv spot_cone(realv cd, real cos_outer, real inv_width) {
-    realv c = fmin(fmax((cd - cos_outer) * inv_width, R(0)), R(1));
+    realv c = at_most(at_least((cd - cos_outer) * inv_width, R(0)), R(1));
     return c * c;
 }
 
@@ -63,7 +63,7 @@ inline IncidentLight directional_light(__constant const real *row) {
 inline IncidentLight point_light(__constant const real *row, vec3 p) {
     IncidentLight in = light_colors(row);
     vec3 to_light = v3_sub(row_vec3(row, L_POSITION), p);
-    realv d = fmax(sqrt(v3_dot(to_light, to_light)), DISTANCE_FLOOR);
+    realv d = at_least(sqrt(v3_dot(to_light, to_light)), DISTANCE_FLOOR);
     in.l = v3_scale(to_light, R(1) / d);
     in.att = row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d);
     return in;

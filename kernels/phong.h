@@ -23,12 +23,12 @@ inline vec3 reflect_light(vec3 n, vec3 l, realv n_dot_l) {
 
 // max(n.l, 0)
 inline realv diffuse_factor(realv n_dot_l) {
-    return fmax(n_dot_l, R(0));
+    return at_least(n_dot_l, R(0));
 }
 
 // max(r.v, 0)^sh where n.l > 0, else 0: no highlight on a face turned away from the light.
 inline realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh) {
-    realv x = fmax(v3_dot(r, view), R(0));
+    realv x = at_least(v3_dot(r, view), R(0));
     maskv lit = n_dot_l > R(0);
     if (!any(lit))  // the whole block faces away: no power to compute
         return (realv)(R(0));

@@ -66,7 +66,7 @@ inline realv log2_positive(realv x) {
 
 // 2^y for y <= 0, and 0 below 2^EXP2_MIN, where a highlight is below any output's resolution.
 inline realv exp2_nonpositive(realv y) {
-    realv yc = fmax(y, EXP2_MIN);
+    realv yc = at_least(y, EXP2_MIN);
     bitsv i = convert_bitsv_rte(yc);
     realv f = (yc - convert_realv(i)) * LN2;  // |f| <= ln2 / 2
     real inv_factorial[EXP2_TERMS + 1];  // folded by the compiler
@@ -85,7 +85,7 @@ inline realv exp2_nonpositive(realv y) {
 inline realv specular_power(realv x, realv sh) {
     maskv positive = x > R(0);
     // masked lanes take log2(1) = 0; r.v rounded above 1 is clamped to 1
-    realv lx = log2_positive(pick(positive, fmin(x, R(1)), (realv)(R(1))));
+    realv lx = log2_positive(pick(positive, at_most(x, R(1)), (realv)(R(1))));
     realv p = pick(positive, exp2_nonpositive(sh * lx), (realv)(R(0)));
     return pick(sh == R(0), (realv)(R(1)), p);
 }

@@ -45,9 +45,22 @@ typedef union { realv v; real s[VW]; } real_lanes;
 typedef union { intv v; int s[VW]; } int_lanes;
 typedef union { floatv v; float s[VW]; } float_lanes;
 
+// The lane-wise choice and bounds, written as comparisons: on PoCL's CPU device the
+// built-ins select, fmax, fmin and clamp on vectors cost 2-4 times as much as the operator
+// (measured), which LLVM turns into the same blend and min/max instructions.
+
 // c ? a : b, lane by lane.
 inline realv pick(maskv c, realv a, realv b) {
-    return select(b, a, c);
+    return c ? a : b;
+}
+
+// max(x, lo) and min(x, hi) against a scalar bound; a NaN lane gives the bound.
+inline realv at_least(realv x, real lo) {
+    return x > lo ? x : (realv)(lo);
+}
+
+inline realv at_most(realv x, real hi) {
+    return x < hi ? x : (realv)(hi);
 }
 
 #endif

@@ -4,8 +4,8 @@
 // constants (the light loops unroll, a kind the scene lacks compiles to nothing), and
 // PHONG_ACCURATE and VW pick the precision and the vector width (real.h).
 //
-// Inputs: the hit buffer, the mesh (float xyz positions and normals, int triangles, a
-// material per triangle) and the packed material, light and environment tables.
+// Inputs: the hit buffer, the mesh (float xyz positions and normals, int4 triangles: three
+// vertex indices and a material index) and the packed material, light and environment tables.
 // Outputs: planar layers of n floats a channel: beauty RGBA, the four terms RGB, depth, normal.
 
 #include "hits.h"
@@ -37,8 +37,8 @@ __kernel void shade(const int n,  // pixels
                     __global const float *hit_t, __global const int *hit_prim,
                     __global const float *hit_u, __global const float *hit_v,
                     __global const float *positions, __global const float *normals,
-                    __global const int *faces, __global const int *face_material,
-                    __global const real *materials, __constant const real *lights,
+                    __global const int4 *triangles, __global const real *materials,
+                    __constant const real *lights,
                     __constant const real *environment,  // s_a RGB, background RGB
                     __global float *beauty, __global float *out_diffuse,
                     __global float *out_specular, __global float *out_ambient,
@@ -55,8 +55,9 @@ __kernel void shade(const int n,  // pixels
     if (any(hit)) {
         realv u = convert_realv(load_floats(hit_u, base, n));
         realv v = convert_realv(load_floats(hit_v, base, n));
-        Surface s = surface_at(positions, normals, faces, prim, u, v);
-        PhongMaterial m = material_at(materials, face_material, prim);
+        int_lanes material;
+        Surface s = surface_at(positions, normals, triangles, prim, u, v, &material);
+        PhongMaterial m = material_at(materials, material);
         DirectLight direct = direct_light(lights, s, m);
         ambient = v3_pick(hit, v3_mul(row_vec3(environment, 0), m.m_a), zero);  // s_a * m_a
         emissive = v3_pick(hit, m.m_e, zero);

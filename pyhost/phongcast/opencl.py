@@ -169,7 +169,7 @@ class OpenCLShader:
         self.context, self.queue, self.device = _context(self.device_index)
         self.precision = precision
         self._inputs: ShadingInputs | None = None
-        self._buffers: dict[str, object] = {}
+        self._geometry = None
         self._kernels: dict[KernelConfig, object] = {}
 
     @property
@@ -188,19 +188,25 @@ class OpenCLShader:
         return cl.Buffer(self.context, flags | cl.mem_flags.USE_HOST_PTR, hostbuf=array)
 
     def _bind(self, inputs: ShadingInputs) -> None:
-        """Make the mesh and table buffers, once per ShadingInputs."""
+        """Make the mesh buffers once per geometry, the table buffers once per inputs (new
+        lights on the same geometry rebuild only the tables)."""
         if self._inputs is inputs:
             return
         g = inputs.geometry
+        if self._geometry is not g:
+            # int4 triangle records: three vertex indices and the material, one load a lane
+            triangles = np.ascontiguousarray(np.column_stack([g.faces, g.face_material]),
+                                             dtype=np.int32)
+            self._mesh = {"positions": g.positions, "normals": g.normals,
+                          "triangles": triangles}  # kept referenced while kernels read them
+            self._mesh_buffers = {name: self._wrap(a) for name, a in self._mesh.items()}
+            self._geometry = g
         environment = np.concatenate([inputs.ambient, inputs.background])
-        self._arrays = {  # kept referenced while any kernel may read them
-            "positions": g.positions, "normals": g.normals, "faces": g.faces,
-            "face_material": g.face_material,
-            "materials": np.ascontiguousarray(inputs.materials, dtype=self.real),
-            "lights": np.ascontiguousarray(inputs.lights.rows, dtype=self.real),
-            "environment": np.ascontiguousarray(environment, dtype=self.real),
-        }
-        self._buffers = {name: self._wrap(a) for name, a in self._arrays.items()}
+        with np.errstate(over="ignore"):  # a huge 1/range becomes inf in float32: w = 0
+            self._tables = {name: np.ascontiguousarray(a, dtype=self.real) for name, a in (
+                ("materials", inputs.materials), ("lights", inputs.lights.rows),
+                ("environment", environment))}
+        self._table_buffers = {name: self._wrap(a) for name, a in self._tables.items()}
         self._inputs = inputs
         lights = inputs.lights
         config = KernelConfig(lights.directional, lights.point, lights.spot, self.precision)
@@ -218,20 +224,22 @@ class OpenCLShader:
         layers = out if out is not None else Layers.empty(hits.width, hits.height)
         ins = [self._wrap(a) for a in (hits.t, hits.prim, hits.u, hits.v)]
         outs = [self._wrap(layers.planes[name], writable=True) for name in OUTPUTS]
-        b = self._buffers
+        mesh, tables = self._mesh_buffers, self._table_buffers
         blocks = -(-hits.pixels // self._vector_width)  # a work-item per block of pixels
         groups = -(-blocks // WORK_GROUP)  # the kernel skips the blocks past the image
-        self._kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,), np.int32(hits.pixels),
-                     *ins,
-                     b["positions"], b["normals"],
-                     b["faces"], b["face_material"], b["materials"], b["lights"],
-                     b["environment"], *outs)
-        # Mapping hands the results back to the host: with USE_HOST_PTR on a CPU device it
-        # is the host array itself, no copy.
-        for buf, name in zip(outs, OUTPUTS, strict=True):
-            mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0,
-                                              layers.planes[name].shape, np.float32)
-            mapped.base.release()
-        self.queue.finish()
+        try:
+            self._kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,),
+                         np.int32(hits.pixels), *ins, mesh["positions"], mesh["normals"],
+                         mesh["triangles"], tables["materials"], tables["lights"],
+                         tables["environment"], *outs)
+            # Mapping hands the results back to the host: with USE_HOST_PTR on a CPU device
+            # it is the host array itself, no copy.
+            for buf, name in zip(outs, OUTPUTS, strict=True):
+                mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0,
+                                                  layers.planes[name].shape, np.float32)
+                mapped.base.release()
+            self.queue.finish()
+        except cl.Error as err:
+            raise OpenCLError(f"shading failed on {self.device_name}: {err}; "
+                              f"{NUMPY_HINT}") from None
         return layers
-
