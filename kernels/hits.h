@@ -54,7 +54,7 @@ inline vec3 lanes_vec3(vec3_lanes a) {
 inline void gather_triangles(__global const float *positions, __global const float *normals,
                              __global const int4 *triangles, int_lanes prim, vec3 *p, vec3 *nv,
                              int_lanes *material) {
-    if (all(prim.v == (intv)(prim.s[0]))) {
+    if (all_lanes_equal(prim.v)) {
         int4 f = triangles[max(prim.s[0], 0)];
         material->v = (intv)(f.w);
         int corner[3] = {f.x, f.y, f.z};
@@ -111,7 +111,7 @@ inline PhongMaterial material_row(__global const real *row) {
 // The material of each lane. A block inside one object, the common case, has one material:
 // it is read once.
 inline PhongMaterial material_at(__global const real *table, int_lanes id) {
-    if (all(id.v == (intv)(id.s[0])))
+    if (all_lanes_equal(id.v))
         return material_row(table + id.s[0] * MATERIAL_FIELDS);
     vec3_lanes d, sp, a, e;
     real_lanes sh;

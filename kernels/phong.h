@@ -30,13 +30,13 @@ inline realv diffuse_factor(realv n_dot_l) {
 inline realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh) {
     realv x = at_least(v3_dot(r, view), R(0));
     maskv lit = n_dot_l > R(0);
-    if (!any(lit))  // the whole block faces away: no power to compute
+    if (!any_lane(lit))  // the whole block faces away: no power to compute
         return (realv)(R(0));
     return pick(lit, specular_power(x, sh), (realv)(R(0)));
 }
 
 inline void add_light(IncidentLight in, Surface s, PhongMaterial m, DirectLight *acc) {
-    if (!any(in.att > R(0)))  // outside the range or the cone everywhere in the block
+    if (!any_lane(in.att > R(0)))  // outside the range or the cone everywhere in the block
         return;
     realv n_dot_l = v3_dot(s.n, in.l);
     vec3 r = reflect_light(s.n, in.l, n_dot_l);

@@ -6,6 +6,7 @@
 //   log2 x = e + log2 m,  x = 2^e m with m in [sqrt(1/2), sqrt(2)), and
 //   ln m = 2 atanh(s) = 2 (s + s^3/3 + s^5/5 + ...),  s = (m - 1) / (m + 1),  |s| < 0.172;
 //   2^y = 2^i 2^f,  i = round(y),  2^f = e^(f ln 2) by its Taylor series, |f| <= 1/2.
+// Every step is a vector operator: no built-in is called (they are not vectorized on PoCL).
 // Near x = 1, m - 1 is exact, so log2 x keeps its relative precision where sh amplifies it.
 // Both series are truncated below the precision's roundoff; what is left is a few ulp of
 // rounding in log2 and exp2, so the power's relative error is about u (2 + |ln(x^sh)|).
@@ -18,7 +19,6 @@
 typedef PC_CAT(long, VW) bitsv;  // same type as maskv
 #define as_bitsv PC_CAT(as_long, VW)
 #define as_realv PC_CAT(as_double, VW)
-#define convert_bitsv_rte PC_CAT(PC_CAT(convert_long, VW), _rte)
 #define MANT_BITS 52
 #define EXP_BIAS 1023L
 #define MANT_MASK 0x000fffffffffffffL
@@ -27,11 +27,11 @@ typedef PC_CAT(long, VW) bitsv;  // same type as maskv
 #define ATANH_TERMS 10  // s^21 / 21 < 1e-17
 #define EXP2_TERMS 14   // (ln2 / 2)^15 / 15! < 1e-18
 #define EXP2_MIN R(-1022)
+#define ROUNDING R(6755399441055744.0)  // 1.5 x 2^52
 #else
 typedef PC_CAT(int, VW) bitsv;
 #define as_bitsv PC_CAT(as_int, VW)
 #define as_realv PC_CAT(as_float, VW)
-#define convert_bitsv_rte PC_CAT(PC_CAT(convert_int, VW), _rte)
 #define MANT_BITS 23
 #define EXP_BIAS 127
 #define MANT_MASK 0x007fffff
@@ -40,6 +40,7 @@ typedef PC_CAT(int, VW) bitsv;
 #define ATANH_TERMS 5  // s^11 / 11 < 4e-10
 #define EXP2_TERMS 7   // (ln2 / 2)^8 / 8! < 5e-9
 #define EXP2_MIN R(-126)
+#define ROUNDING R(12582912.0)  // 1.5 x 2^23
 #endif
 #define LN2 R(0.69314718055994530942)
 #define SQRT2 R(1.41421356237309504880)
@@ -67,8 +68,12 @@ inline realv log2_positive(realv x) {
 // 2^y for y <= 0, and 0 below 2^EXP2_MIN, where a highlight is below any output's resolution.
 inline realv exp2_nonpositive(realv y) {
     realv yc = at_least(y, EXP2_MIN);
-    bitsv i = convert_bitsv_rte(yc);
-    realv f = (yc - convert_realv(i)) * LN2;  // |f| <= ln2 / 2
+    // round(yc) by adding 1.5 x 2^(mantissa bits): the sum's last bits are the integer, in
+    // round-to-nearest (convert_*_rte is an out-of-line call, 7 times the cost). Exact for
+    // |yc| < 2^22; needs IEEE addition, so never build with -cl-fast-relaxed-math.
+    realv t = yc + ROUNDING;
+    bitsv i = as_bitsv(t) - as_bitsv((realv)(ROUNDING));
+    realv f = (yc - (t - ROUNDING)) * LN2;  // |f| <= ln2 / 2
     real inv_factorial[EXP2_TERMS + 1];  // folded by the compiler
     inv_factorial[0] = R(1);
 #pragma unroll

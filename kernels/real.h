@@ -49,6 +49,31 @@ typedef union { floatv v; float s[VW]; } float_lanes;
 // built-ins select, fmax, fmin and clamp on vectors cost 2-4 times as much as the operator
 // (measured), which LLVM turns into the same blend and min/max instructions.
 
+// Whether any (all) lanes of a comparison are true, by halving: the built-in any() and all()
+// are out-of-line calls on PoCL's CPU device, 3-4 times the cost of this (measured).
+#if VW == 16
+#define PC_REDUCE(type, op, m)                                      \
+    PC_CAT(type, 8) h8 = m.lo op m.hi;                              \
+    PC_CAT(type, 4) h4 = h8.lo op h8.hi;
+#elif VW == 8
+#define PC_REDUCE(type, op, m) PC_CAT(type, 4) h4 = m.lo op m.hi;
+#else
+#error "VW must be 8 or 16"
+#endif
+
+inline bool any_lane(maskv m) {
+    PC_REDUCE(PC_MASK, |, m)
+    PC_CAT(PC_MASK, 2) h2 = h4.lo | h4.hi;
+    return (h2.x | h2.y) != 0;
+}
+
+inline bool all_lanes_equal(intv x) {  // every lane equal to lane 0
+    intv same = x == (intv)(x.s0);
+    PC_REDUCE(int, &, same)
+    int2 h2 = h4.lo & h4.hi;
+    return (h2.x & h2.y) != 0;
+}
+
 // c ? a : b, lane by lane.
 inline realv pick(maskv c, realv a, realv b) {
     return c ? a : b;

@@ -52,7 +52,7 @@ __kernel void shade(const int n,  // pixels
 
     vec3 color = background, diffuse = zero, specular = zero, ambient = zero, emissive = zero;
     vec3 normal = zero;
-    if (any(hit)) {
+    if (any_lane(hit)) {
         realv u = convert_realv(load_floats(hit_u, base, n));
         realv v = convert_realv(load_floats(hit_v, base, n));
         int_lanes material;
