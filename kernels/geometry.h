@@ -16,11 +16,14 @@ inline vec3 position_from_barycentrics(vec3 p0, vec3 p1, vec3 p2, realv u, realv
 }
 
 // The vertex normals blended with the same weights and normalized; where they cancel (a
-// zero sum), the unit geometric normal stands in.
-inline vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng_unit) {
+// zero sum), the geometric normal ng stands in, normalized only in a block that needs it.
+inline vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng) {
     vec3 n = position_from_barycentrics(n0, n1, n2, u, v);
     realv len2 = v3_dot(n, n);
-    return v3_pick(len2 > R(0), v3_scale(n, rsqrt(len2)), ng_unit);
+    maskv cancelled = len2 <= R(0);
+    if (any_lane(cancelled))
+        n = v3_pick(cancelled, v3_safe_normalize(ng), n);
+    return v3_scale(n, rsqrt(pick(cancelled, (realv)(R(1)), len2)));
 }
 
 // Two-sided lighting: where the viewer sees the back of the triangle (ng.v < 0), the normal

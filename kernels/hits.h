@@ -93,7 +93,7 @@ inline Surface surface_at(__global const float *positions, __global const float 
     Surface s;
     s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
     s.v = v3_safe_normalize(v3_neg(s.p));  // the eye is the origin
-    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, v3_safe_normalize(ng));
+    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, ng);
     s.n = face_forward(n, ng, s.v);
     return s;
 }

@@ -190,9 +190,11 @@ def test_interpolate_normal(precision):
     spread = ((1 - u - v)[:, None] * np.abs(n0) + u[:, None] * np.abs(n1)
               + v[:, None] * np.abs(n2)).sum(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
-        bound = np.where(length > 0, U[precision] * ((2 + 4 * spread) / length + 3), 0)
+        bound = np.where(length > 0, U[precision] * ((2 + 4 * spread) / length + 3),
+                         4 * U[precision])  # cancelled: ng normalized
     check("interpolate_normal", got, want, np.broadcast_to(bound, got.shape).copy())
-    np.testing.assert_array_equal(got[:3], ng[:3])  # cancelled: the geometric normal
+    # cancelled: the geometric normal, normalized (4u, as v3_safe_normalize)
+    np.testing.assert_allclose(got[:3], ng[:3], atol=4 * U[precision])
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

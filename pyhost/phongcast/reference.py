@@ -46,10 +46,11 @@ def position_from_barycentrics(p0, p1, p2, u, v):
     return (1 - u - v)[..., None] * p0 + u[..., None] * p1 + v[..., None] * p2
 
 
-def interpolate_normal(n0, n1, n2, u, v, ng_unit):
+def interpolate_normal(n0, n1, n2, u, v, ng):
+    """The blended vertex normals, normalized; the unit geometric normal where they cancel."""
     n = position_from_barycentrics(n0, n1, n2, u, v)
     length = np.sqrt(dot(n, n))[..., None]
-    return np.where(length > 0, n / np.where(length > 0, length, 1), ng_unit)
+    return np.where(length > 0, n / np.where(length > 0, length, 1), normalize(ng))
 
 
 def face_forward(n, ng, view):
@@ -141,8 +142,7 @@ def _shade_hits(hits: HitBuffer, inputs: ShadingInputs, idx: np.ndarray, gate: b
     ng = np.cross(p1 - p0, p2 - p0)
     p = position_from_barycentrics(p0, p1, p2, u, v)
     view = normalize(-p)  # the eye is the origin
-    n = interpolate_normal(*(g.normals[f[:, k]].astype(dtype) for k in range(3)), u, v,
-                           normalize(ng))
+    n = interpolate_normal(*(g.normals[f[:, k]].astype(dtype) for k in range(3)), u, v, ng)
     n = face_forward(n, ng, view)
 
     mat = inputs.materials.astype(dtype)[g.face_material[prim]]
