@@ -216,6 +216,12 @@ class OpenCLShader:
         self._kernel = self._kernels[config]
         self._vector_width = config.vector_width
 
+    def prepare(self, inputs: ShadingInputs) -> None:
+        """Build the program for `inputs` and launch it once on a single pixel: PoCL compiles
+        a kernel's work-group function at its first launch, so a render that calls this
+        ahead (on another thread, while it traces) does not wait for it."""
+        self.shade(HitBuffer.empty(1, 1), inputs)
+
     def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None
               ) -> Layers:
         """Shade every pixel of `hits`; `out` (float32 layers of the same size) is reused."""

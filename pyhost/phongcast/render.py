@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +64,35 @@ def shade(hits: HitBuffer, inputs: ShadingInputs, options: RenderOptions = Rende
     return shader.shade(hits, inputs), shader.device_name
 
 
+class _Warmup:
+    """Builds and first-launches the OpenCL program on a thread while the BVH is built and the
+    rays traced: PoCL's first launch of a kernel compiles its work-group function (0.05 to
+    0.3 s, measured), which a one-shot render would otherwise wait for."""
+
+    def __init__(self, inputs: ShadingInputs, options: RenderOptions) -> None:
+        self.seconds = 0.0
+        self.error: BaseException | None = None
+        self.thread = None
+        if options.backend == "opencl":
+            self.thread = threading.Thread(target=self._run, args=(inputs, options),
+                                           daemon=True)
+            self.thread.start()
+
+    def _run(self, inputs: ShadingInputs, options: RenderOptions) -> None:
+        start = time.perf_counter()
+        try:
+            opencl_shader(options.device, options.precision).prepare(inputs)
+        except BaseException as err:  # re-raised on the caller's thread by join()
+            self.error = err
+        self.seconds = time.perf_counter() - start
+
+    def join(self) -> None:
+        if self.thread is not None:
+            self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
 def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
            lights: tuple[Light, ...] | None = None) -> RenderResult:
     """Scene file (or Scene) to shaded layers; `lights` replaces the scene's own."""
@@ -79,14 +109,19 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
         scene = load_scene(scene, options.memory_budget)
     scene = scene.with_size(options.width, options.height, options.memory_budget)
     geometry = build_geometry(scene)
+    inputs = shading_inputs(scene, geometry, lights)
     lap("load")
+    warmup = _Warmup(inputs, options)
     tracer = Tracer(geometry)
     lap("bvh")
     hits = trace_primary(tracer, CameraFrame.from_camera(scene.camera, scene.width,
                                                          scene.height))
     lap("trace")
-    layers, device = shade(hits, shading_inputs(scene, geometry, lights), options)
+    warmup.join()
+    lap("build")  # what was left of the program build once tracing was done
+    layers, device = shade(hits, inputs, options)
     lap("shade")
+    seconds["build_overlapped"] = warmup.seconds
     return RenderResult(scene, geometry, hits, layers, device, seconds)
 
 
