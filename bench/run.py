@@ -36,6 +36,7 @@ from .methods import MemoryFloor, Method, all_methods
 from .workloads import KIND_CYCLE, Workload, covering_scene, trace
 
 Size = tuple[int, int]
+PER_PIXEL = {"shade", "floor", "trace", "raygen"}  # stages whose time scales with the pixels
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,14 @@ QUICK = Plan(repeats=3, numpy_repeats=1, methods_size=(320, 240),
              mesh_size=(320, 240), stages_size=(320, 240))
 
 
+SETTLE_S = 0.25  # Embree's TBB and NumPy's OpenBLAS workers spin a while after their work
+
+
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 1) -> float:
+    """The median of `repeats` timed calls after `warmup` untimed ones. It first waits for
+    the thread pools of the previous measurement to go idle: spinning, they slowed the next
+    method by up to 2x (measured)."""
+    time.sleep(SETTLE_S)
     for _ in range(warmup):
         fn()
     times = []
@@ -100,7 +108,8 @@ def row(sweep: str, method: str, stage: str, seconds: float, repeats: int, *,
             "light_kinds": kinds_label(lights) if lights else None, "shininess": shininess,
             "triangles": triangles, "threads": threads, "repeats": repeats,
             "median_s": seconds,
-            "mpix_s": pixels / seconds / 1e6 if pixels and seconds > 0 else None,
+            "mpix_s": pixels / seconds / 1e6 if pixels and seconds > 0 and stage in PER_PIXEL
+            else None,
             "max_rel_error": errors[0] if errors else None,
             "rms_error": errors[1] if errors else None,
             "floor_ratio": seconds / floor if floor else None}

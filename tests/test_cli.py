@@ -53,7 +53,7 @@ def test_help_everywhere(command):
     assert done.returncode == 0
     assert "usage: phongcast" in done.stdout
     if command:
-        assert "example:" in done.stdout
+        assert "example" in done.stdout
 
 
 def test_bad_scene_is_one_line_exit_2(tmp_path):

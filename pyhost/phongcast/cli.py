@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import traceback
@@ -14,18 +15,29 @@ from pathlib import Path
 from typing import NoReturn
 
 from . import __version__
+from .film import read_exr_info
 from .opencl import PRECISIONS, OpenCLError
+from .progress import Progress
 from .render import (
     BACKENDS,
     RenderOptions,
     check_outputs,
     opencl_shader,
+    relight,
     render,
     write_outputs,
 )
-from .scene import DEFAULT_MEMORY_BUDGET, MAX_SIDE, SceneError, load_scene, printable
+from .scene import (
+    DEFAULT_MEMORY_BUDGET,
+    MAX_SIDE,
+    SceneError,
+    load_lights,
+    load_scene,
+    printable,
+)
 
 EXIT_BAD_INPUT = 2
+FIGURE_NAMES = ("terms", "lobe", "incidence", "lights")  # figures.FIGURES, unimported
 MAX_EXPOSURE = 64  # stops: 2^64 keeps every float32 pixel finite
 
 
@@ -80,8 +92,10 @@ def _parser() -> argparse.ArgumentParser:
         "render", help="render a scene to an EXR (and a PNG preview)",
         description="Render SCENE to a multi-layer EXR: beauty RGBA, the layers diffuse, "
                     "specular, ambient, emissive, depth Z and normal N.",
-        epilog="example: phongcast render scenes/lights.toml -o lights.exr --png lights.png "
-               "--stats")
+        epilog="examples: phongcast render scenes/lights.toml -o lights.exr --png lights.png "
+               "--stats\n          phongcast render scenes/terms.toml -o terms.exr "
+               "--lights-from scenes/lights.toml",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("scene", type=Path, help="scene file (TOML)")
     r.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.exr",
                    help="the EXR to write")
@@ -101,6 +115,10 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"refuse renders needing more (default {DEFAULT_MEMORY_BUDGET // 2**30})")
     r.add_argument("--stats", action="store_true",
                    help="print one JSON line: seconds per stage, device, image size")
+    r.add_argument("--lights-from", type=Path, action="append", default=[], metavar="FILE",
+                   help="relight: also shade the [[lights]] of FILE on the same hit buffer, "
+                        "without tracing again, into OUT-<FILE stem>.exr (and .png); repeatable")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--verbose", action="store_true",
                    help="show OpenCL build logs, and the traceback of an internal error")
     r.set_defaults(run=_render)
@@ -125,7 +143,44 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--no-charts", action="store_true", help="write the JSON only")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(run=_bench)
+
+    i = commands.add_parser(
+        "info", help="print an EXR's phongcast metadata and layers",
+        description="Print the metadata phongcast wrote into an EXR (version, scene and its "
+                    "hash, device, precision, camera) and its layers.",
+        epilog="example: phongcast info lights.exr")
+    i.add_argument("exr", type=Path, help="an EXR written by phongcast render")
+    i.set_defaults(run=_info)
+
+    f = commands.add_parser(
+        "figure", help="render the Phong lecture's figures from shipped scenes",
+        description="Render figures of the Phong lecture into DIR as PNG: terms (the five "
+                    "panels: diffuse, specular, ambient, emissive, sum), lobe (the specular "
+                    "lobe for sh = 1, 2, 64), incidence (diffuse under four incident angles), "
+                    "lights (point, spot and directional side by side), or all.",
+        epilog="example: phongcast figure all -o docs/figures")
+    f.add_argument("names", nargs="+", choices=[*FIGURE_NAMES, "all"], metavar="NAME",
+                   help=f"one or more of {', '.join(FIGURE_NAMES)}, or all")
+    f.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                   help="the folder for the PNGs (made if missing)")
+    f.set_defaults(run=_figure)
     return parser
+
+
+def _figure(args: argparse.Namespace) -> int:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise SceneError(args.output, "", "figures need matplotlib: pip install "
+                                          "'phongcast[bench]'") from None
+    from .figures import make_figures
+
+    if args.output.exists() and not args.output.is_dir():
+        raise SceneError(args.output, "", "is a file, not a folder for the figures")
+    args.output.mkdir(parents=True, exist_ok=True)
+    for path in make_figures(args.names, args.output):
+        print(f"phongcast: wrote {path}")
+    return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -143,23 +198,51 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_main(args.output, args.quick, charts, args.quiet)
 
 
+def _relit_path(out: Path | None, lights_file: Path) -> Path | None:
+    return None if out is None else out.with_name(f"{out.stem}-{lights_file.stem}{out.suffix}")
+
+
 def _render(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, args.memory_budget)
-    check_outputs(scene, args.output, args.png)
+    relit = [(f, _relit_path(args.output, f), _relit_path(args.png, f)) for f in args.lights_from]
+    check_outputs(scene, args.output, args.png, *(p for _, exr, png in relit for p in (exr, png)))
+    lights = [load_lights(f, scene) for f, _, _ in relit]  # every input checked before tracing
     options = RenderOptions(width=args.width, height=args.height, backend=args.backend,
                             precision=args.precision, device=args.device,
                             memory_budget=args.memory_budget)
     if args.backend == "opencl":
         opencl_shader(args.device, args.precision)  # a bad --device fails before any tracing
-    result = render(scene, options)
     precision = args.precision if args.backend == "opencl" else "float64 reference"
-    write_outputs(result, args.output, args.png, args.exposure, precision)
-    if args.stats:
-        print(json.dumps(result.stats()))
-    else:
-        written = f"{args.output}" + (f" and {args.png}" if args.png else "")
-        print(f"phongcast: wrote {written} ({result.hits.width}x{result.hits.height}, "
-              f"{result.device})")
+    stages = 5 + 2 * len(relit)
+    with Progress(stages, "render", enabled=False if args.quiet else None, delay=1.0) as bar:
+        result = render(scene, options, on_stage=bar.step)
+        write_outputs(result, args.output, args.png, args.exposure, precision)
+        bar.step("write")
+        results = [(result, args.output, args.png)]
+        for new_lights, (_, exr, png) in zip(lights, relit, strict=True):
+            again = relight(result, new_lights, options)
+            bar.step("relight")
+            write_outputs(again, exr, png, args.exposure, precision)
+            bar.step("write")
+            results.append((again, exr, png))
+    for done, exr, png in results:
+        if args.stats:
+            print(json.dumps(done.stats()))
+        else:
+            written = f"{exr}" + (f" and {png}" if png else "")
+            how = "" if done.traced else ", relit without tracing"
+            print(f"phongcast: wrote {written} ({done.hits.width}x{done.hits.height}, "
+                  f"{done.device}{how})")
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    (width, height), metadata, layers = read_exr_info(args.exr)
+    print(f"{args.exr}: {width}x{height}")
+    for key, value in metadata.items():
+        print(f"  {key}: {value}")
+    print("  layers: " + ", ".join(f"{name} ({' '.join(channels)})"
+                                   for name, channels in layers.items()))
     return 0
 
 
@@ -177,12 +260,19 @@ def _devices(args: argparse.Namespace) -> int:
     return 0
 
 
+def _colour(text: str, code: str) -> str:
+    """ANSI colour on a terminal only, and not when NO_COLOR is set (no-color.org)."""
+    if sys.stderr.isatty() and not os.environ.get("NO_COLOR"):
+        return f"\033[{code}m{text}\033[0m"
+    return text
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"phongcast: warning: {printable(str(message))}", file=sys.stderr)
+    print(f"phongcast: {_colour('warning:', '33')} {printable(str(message))}", file=sys.stderr)
 
 
 def _error(message: str) -> None:
-    print(f"phongcast: error: {printable(message)}", file=sys.stderr)
+    print(f"phongcast: {_colour('error:', '31')} {printable(message)}", file=sys.stderr)
 
 
 def _terminated(signum, frame) -> NoReturn:

@@ -142,6 +142,32 @@ def write_exr(path: Path, layers: Layers, metadata: dict[str, str] | None = None
         exr.write(str(tmp))
 
 
+def read_exr_info(path: Path) -> tuple[tuple[int, int], dict[str, str], dict[str, list[str]]]:
+    """An EXR's size, its phongcast/* metadata, and its channels grouped by layer (the beauty
+    R, G, B, A under "beauty")."""
+    import OpenEXR
+
+    if not path.is_file():
+        raise SceneError(path, "", "no such file" if not path.exists() else "is not a file")
+    try:
+        with OpenEXR.File(str(path), header_only=True) as exr:
+            header = dict(exr.header())
+    except Exception as err:  # OpenEXR raises its own types for files it cannot read
+        raise SceneError(path, "", f"is not an OpenEXR file ({err})") from None
+    lo, hi = header["dataWindow"]
+    size = (int(hi[0] - lo[0] + 1), int(hi[1] - lo[1] + 1))
+    metadata = {k.removeprefix("phongcast/"): str(v) for k, v in header.items()
+                if k.startswith("phongcast/")}
+    layers: dict[str, list[str]] = {}
+    for channel in header["channels"]:
+        layer, _, name = channel.name.rpartition(".")
+        layers.setdefault(layer or ("beauty" if name in "RGBA" else name), []).append(name)
+    order = "RGBAXYZ"  # EXR lists channels alphabetically; print them as colours and axes go
+    for channels in layers.values():
+        channels.sort(key=lambda c: (order.index(c) if c in order else len(order), c))
+    return size, metadata, layers
+
+
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
     """The sRGB transfer function (IEC 61966-2-1) on [0, 1]."""
     x = np.clip(linear, 0.0, 1.0)

@@ -347,22 +347,26 @@ def _file_material(geom: trimesh.Trimesh) -> Material | None:
 
 
 def pbr_to_phong(material) -> Material:
-    """glTF metallic-roughness to Phong (docs/gltf.md): base colour is m_d and m_a; roughness r
-    gives sh = 2 / r^4 - 2, the Blinn-Phong exponent whose lobe matches GGX with alpha = r^2,
-    capped at 10,000; the specular is 0.04 (glTF's dielectric F0), the base colour for metals.
+    """glTF metallic-roughness to Phong (docs/gltf.md). The base colour is m_d and m_a (as
+    the spec says); the highlight follows the roughness r: sh = 2 / r^4 - 2, the Blinn-Phong
+    exponent whose lobe matches a microfacet lobe of alpha = r^2 (capped at 10,000, r floored
+    at 0.03), and m_s = F0 (1 - r), with F0 = 0.04 for a dielectric and the base colour for
+    a metal (mixed by metallic), so that a fully rough surface shows no highlight.
     """
-    base = np.asarray(material.baseColorFactor if material.baseColorFactor is not None
-                      else [255, 255, 255, 255], dtype=np.float64)
-    base = base / 255.0 if base.max() > 1.0 else base
+    def factor(value, default):
+        return default if value is None else value
+
+    base = np.asarray(factor(material.baseColorFactor, [1.0, 1.0, 1.0, 1.0]), dtype=np.float64)
+    base = base / 255.0 if np.issubdtype(np.asarray(material.baseColorFactor).dtype,
+                                         np.integer) else base
     diffuse = tuple(float(c) for c in base[:3])
-    rough = 1.0 if material.roughnessFactor is None else float(material.roughnessFactor)
-    metal = 1.0 if material.metallicFactor is None else float(material.metallicFactor)
-    shininess = min(2.0 / max(rough, 1e-3) ** 4 - 2.0, 1e4)
-    specular = tuple(0.04 * (1 - metal) + c * metal for c in diffuse)
-    emissive = material.emissiveFactor if material.emissiveFactor is not None else (0, 0, 0)
-    return Material(diffuse=tuple(c * (1 - metal) for c in diffuse), specular=specular,
-                    shininess=max(shininess, 0.0), ambient=diffuse,
-                    emissive=tuple(float(c) for c in emissive))
+    rough = min(max(float(factor(material.roughnessFactor, 1.0)), 0.0), 1.0)
+    metal = min(max(float(factor(material.metallicFactor, 1.0)), 0.0), 1.0)
+    shininess = min(2.0 / max(rough, 0.03) ** 4 - 2.0, 1e4)
+    specular = tuple((0.04 * (1 - metal) + c * metal) * (1 - rough) for c in diffuse)
+    emissive = tuple(float(c) for c in factor(material.emissiveFactor, (0.0, 0.0, 0.0)))
+    return Material(diffuse=diffuse, specular=specular, shininess=max(shininess, 0.0),
+                    ambient=diffuse, emissive=emissive)
 
 
 def rotation_matrix(degrees: tuple[float, float, float]) -> np.ndarray:

@@ -10,26 +10,29 @@ from typing import TextIO
 
 class Progress:
     def __init__(self, total: int, label: str, enabled: bool | None = None,
-                 stream: TextIO = sys.stderr) -> None:
-        self.total, self.label, self.stream = max(total, 1), label, stream
+                 stream: TextIO = sys.stderr, delay: float = 0.0) -> None:
+        """delay: draw nothing until this many seconds have passed (quick work stays quiet)."""
+        self.total, self.label, self.stream, self.delay = max(total, 1), label, stream, delay
         self.enabled = stream.isatty() if enabled is None else enabled
+        self.drawn = False
         self.done = 0
         self.start = time.perf_counter()
 
     def step(self, what: str = "") -> None:
         self.done += 1
-        if not self.enabled:
+        elapsed = time.perf_counter() - self.start
+        if not self.enabled or elapsed < self.delay:
             return
+        self.drawn = True
         width = 28
         filled = round(width * self.done / self.total)
-        elapsed = time.perf_counter() - self.start
         bar = "#" * filled + "-" * (width - filled)
         self.stream.write(f"\r{self.label} [{bar}] {self.done}/{self.total} {elapsed:5.1f}s "
                           f"{what[:40]:<40}")
         self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled:
+        if self.drawn:
             self.stream.write("\n")
             self.stream.flush()
 

@@ -7,7 +7,8 @@ import hashlib
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .camera import CameraFrame
@@ -40,11 +41,12 @@ class RenderResult:
     layers: Layers
     device: str
     seconds: dict[str, float] = field(default_factory=dict)  # per stage
+    traced: bool = True  # False: relit on an earlier render's hit buffer
 
     def stats(self) -> dict[str, object]:
-        return {**{k: round(v, 6) for k, v in self.seconds.items()}, "device": self.device,
-                "width": self.hits.width, "height": self.hits.height,
-                "triangles": self.geometry.triangle_count}
+        return {**{k: round(v, 6) for k, v in self.seconds.items()}, "traced": self.traced,
+                "device": self.device, "width": self.hits.width, "height": self.hits.height,
+                "triangles": self.geometry.triangle_count, "lights": len(self.scene.lights)}
 
 
 @functools.cache
@@ -94,8 +96,10 @@ class _Warmup:
 
 
 def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
-           lights: tuple[Light, ...] | None = None) -> RenderResult:
-    """Scene file (or Scene) to shaded layers; `lights` replaces the scene's own."""
+           lights: tuple[Light, ...] | None = None,
+           on_stage: Callable[[str], None] | None = None) -> RenderResult:
+    """Scene file (or Scene) to shaded layers; `lights` replaces the scene's own; `on_stage`
+    is called with each stage's name as it ends (a progress bar)."""
     seconds: dict[str, float] = {}
     clock = time.perf_counter()
 
@@ -104,12 +108,16 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
         now = time.perf_counter()
         seconds[stage] = now - clock
         clock = now
+        if on_stage is not None:
+            on_stage(stage)
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene, options.memory_budget)
     scene = scene.with_size(options.width, options.height, options.memory_budget)
+    if lights is not None:
+        scene = replace(scene, lights=lights)
     geometry = build_geometry(scene)
-    inputs = shading_inputs(scene, geometry, lights)
+    inputs = shading_inputs(scene, geometry)
     lap("load")
     warmup = _Warmup(inputs, options)
     tracer = Tracer(geometry)
@@ -123,6 +131,21 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
     lap("shade")
     seconds["build_overlapped"] = warmup.seconds
     return RenderResult(scene, geometry, hits, layers, device, seconds)
+
+
+def relight(result: RenderResult, lights: tuple[Light, ...],
+            options: RenderOptions = RenderOptions()) -> RenderResult:
+    """Shade new lights on the hit buffer of an earlier render. The hit buffer does not depend
+    on the lights: no BVH is built and no ray traced (bvh and trace are 0 in its stats)."""
+    start = time.perf_counter()
+    scene = replace(result.scene, lights=lights)
+    inputs = shading_inputs(scene, result.geometry)
+    prepared = time.perf_counter()
+    layers, device = shade(result.hits, inputs, options)
+    seconds = {"load": prepared - start, "bvh": 0.0, "trace": 0.0,
+               "shade": time.perf_counter() - prepared}
+    return RenderResult(scene, result.geometry, result.hits, layers, device, seconds,
+                        traced=False)
 
 
 def check_outputs(scene: Scene, *outputs: Path | None) -> None:

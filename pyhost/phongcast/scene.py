@@ -20,6 +20,7 @@ from typing import Any, Literal
 Vec3 = tuple[float, float, float]
 
 LIGHT_KINDS = ("point", "spot", "directional")
+GLTF_SUFFIXES = (".gltf", ".glb")
 SHAPES = ("sphere", "plane", "box", "torus", "cylinder")
 MAX_SIDE = 32768
 DEFAULT_MEMORY_BUDGET = 8 * 2**30  # bytes; raised with --memory-budget
@@ -404,8 +405,13 @@ def check_image_size(file: Path | str, width: int, height: int,
 
 
 def load_scene(path: Path | str, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
-    """Read and validate a scene file. Mesh files are checked later, when they are loaded."""
+    """Read and validate a scene file: TOML, or glTF (.gltf, .glb). Mesh files are checked
+    later, when they are loaded."""
     path = Path(path)
+    if path.suffix.lower() in GLTF_SUFFIXES:
+        from .gltf import load_gltf_scene
+
+        return load_gltf_scene(path, budget)
     try:
         data = read_input(path, "scene file")
     except UnreadableFile as err:
@@ -451,6 +457,22 @@ def _line_column(text: str | bytes, index: int) -> tuple[int, int]:
     newline = "\n" if isinstance(text, str) else b"\n"
     line = text.count(newline, 0, index) + 1
     return line, index - (text.rfind(newline, 0, index) + 1) + 1
+
+
+def load_lights(path: Path | str, scene: Scene) -> tuple[Light, ...]:
+    """The [[lights]] of another file (a scene file, or one holding only lights), checked as
+    the scene's own lights would be: for relighting `scene` with them."""
+    path = Path(path)
+    try:
+        data = read_input(path, "lights file")
+    except UnreadableFile as err:
+        raise SceneError(path, "", str(err)) from None
+    top = _Table(path, "", parse_toml(path, data), _TOP_KEYS)
+    lights = tuple(_parse_light(path, f"lights[{i}]", value, scene.camera)
+                   for i, value in enumerate(_array(top, "lights")))
+    keyed = [("", Material())] + [(f"materials.{n}", m) for n, m in scene.materials.items()]
+    check_brightness(path, lights, scene.ambient, keyed)
+    return lights
 
 
 def parse_scene(doc: dict[str, Any], path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
