@@ -216,22 +216,26 @@ class OpenCLShader:
         self._kernel = self._kernels[config]
         self._vector_width = config.vector_width
 
-    def prepare(self, inputs: ShadingInputs) -> None:
-        """Build the program for `inputs` and launch it once on a single pixel: PoCL compiles
-        a kernel's work-group function at its first launch, so a render that calls this
-        ahead (on another thread, while it traces) does not wait for it."""
-        self.shade(HitBuffer.empty(1, 1), inputs)
+    def prepare(self, inputs: ShadingInputs, pixels: int = 1) -> None:
+        """Build the program for `inputs` and launch it once, over the grid of an image of
+        `pixels` but on a single pixel's hit buffer (the work-items past it return at once).
+        PoCL compiles a kernel's work-group function at its first launch, specialized for the
+        grid's size class (a small grid's would not serve a large one: 0.2 to 0.8 s again,
+        measured), so a render that calls this ahead, on another thread while it traces,
+        does not wait for either."""
+        self.shade(HitBuffer.empty(1, 1), inputs, grid_pixels=pixels)
 
-    def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None
-              ) -> Layers:
-        """Shade every pixel of `hits`; `out` (float32 layers of the same size) is reused."""
+    def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None,
+              grid_pixels: int | None = None) -> Layers:
+        """Shade every pixel of `hits`; `out` (float32 layers of the same size) is reused.
+        grid_pixels: launch as for an image of that many pixels (see prepare)."""
         cl = _cl()
         self._bind(inputs)
-        layers = out if out is not None else Layers.empty(hits.width, hits.height)
+        layers = out if out is not None else Layers.touched(hits.width, hits.height)
         ins = [self._wrap(a) for a in (hits.t, hits.prim, hits.u, hits.v)]
         outs = [self._wrap(layers.planes[name], writable=True) for name in OUTPUTS]
         mesh, tables = self._mesh_buffers, self._table_buffers
-        blocks = -(-hits.pixels // self._vector_width)  # a work-item per block of pixels
+        blocks = -(-(grid_pixels or hits.pixels) // self._vector_width)  # a work-item a block
         groups = -(-blocks // WORK_GROUP)  # the kernel skips the blocks past the image
         try:
             self._kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,),

@@ -55,44 +55,51 @@ def opencl_shader(device: int | None, precision: str) -> OpenCLShader:
     return OpenCLShader(device, precision)
 
 
-def shade(hits: HitBuffer, inputs: ShadingInputs, options: RenderOptions = RenderOptions()
-          ) -> tuple[Layers, str]:
-    """Shade a hit buffer with the chosen backend; returns the layers and the device name."""
+def shade(hits: HitBuffer, inputs: ShadingInputs, options: RenderOptions = RenderOptions(),
+          out: Layers | None = None) -> tuple[Layers, str]:
+    """Shade a hit buffer with the chosen backend; returns the layers and the device name.
+    out: float32 layers for the OpenCL shader to write into (the reference makes its own)."""
     if options.backend == "numpy":
         return shade_reference(hits, inputs), "numpy float64 reference"
     if options.backend != "opencl":
         raise ValueError(f"backend must be one of {BACKENDS}, got {options.backend!r}")
     shader = opencl_shader(options.device, options.precision)
-    return shader.shade(hits, inputs), shader.device_name
+    return shader.shade(hits, inputs, out), shader.device_name
 
 
 class _Warmup:
-    """Builds and first-launches the OpenCL program on a thread while the BVH is built and the
-    rays traced: PoCL's first launch of a kernel compiles its work-group function (0.05 to
-    0.3 s, measured), which a one-shot render would otherwise wait for."""
+    """Gets the OpenCL side ready on a thread while the BVH is built and the rays traced:
+    builds and first-launches the program (PoCL compiles a kernel's work-group function at its
+    first launch: 0.05 to 0.3 s, measured) and writes the output layers once, so their pages
+    are faulted in before the kernel runs (see Layers.touched)."""
 
-    def __init__(self, inputs: ShadingInputs, options: RenderOptions) -> None:
+    def __init__(self, inputs: ShadingInputs, options: RenderOptions, width: int,
+                 height: int) -> None:
         self.seconds = 0.0
+        self.layers: Layers | None = None
         self.error: BaseException | None = None
         self.thread = None
         if options.backend == "opencl":
-            self.thread = threading.Thread(target=self._run, args=(inputs, options),
-                                           daemon=True)
+            self.thread = threading.Thread(target=self._run, args=(inputs, options, width,
+                                                                   height), daemon=True)
             self.thread.start()
 
-    def _run(self, inputs: ShadingInputs, options: RenderOptions) -> None:
+    def _run(self, inputs: ShadingInputs, options: RenderOptions, width: int,
+             height: int) -> None:
         start = time.perf_counter()
         try:
-            opencl_shader(options.device, options.precision).prepare(inputs)
+            opencl_shader(options.device, options.precision).prepare(inputs, width * height)
+            self.layers = Layers.touched(width, height)
         except BaseException as err:  # re-raised on the caller's thread by join()
             self.error = err
         self.seconds = time.perf_counter() - start
 
-    def join(self) -> None:
+    def join(self) -> Layers | None:
         if self.thread is not None:
             self.thread.join()
         if self.error is not None:
             raise self.error
+        return self.layers
 
 
 def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
@@ -119,15 +126,15 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
     geometry = build_geometry(scene)
     inputs = shading_inputs(scene, geometry)
     lap("load")
-    warmup = _Warmup(inputs, options)
+    warmup = _Warmup(inputs, options, scene.width, scene.height)
     tracer = Tracer(geometry)
     lap("bvh")
     hits = trace_primary(tracer, CameraFrame.from_camera(scene.camera, scene.width,
                                                          scene.height))
     lap("trace")
-    warmup.join()
-    lap("build")  # what was left of the program build once tracing was done
-    layers, device = shade(hits, inputs, options)
+    out = warmup.join()
+    lap("build")  # what was left of the warm-up once tracing was done
+    layers, device = shade(hits, inputs, options, out)
     lap("shade")
     seconds["build_overlapped"] = warmup.seconds
     return RenderResult(scene, geometry, hits, layers, device, seconds)

@@ -138,6 +138,14 @@ class Layers:
         return cls({name: np.empty((c, height, width), dtype)
                     for name, c in cls.CHANNELS.items()})
 
+    @classmethod
+    def touched(cls, width: int, height: int) -> Layers:
+        """float32 layers whose pages are written here, on one thread: faulted in later by
+        the OpenCL kernel's threads, the same pages took 5x as long (1 s instead of 0.2 for
+        a 3840x2160 image, measured on PoCL)."""
+        return cls({name: np.full((c, height, width), 0.0, np.float32)
+                    for name, c in cls.CHANNELS.items()})
+
     def flat(self, name: str) -> np.ndarray:
         """The planes of one layer as (C, H*W), a view."""
         planes = self.planes[name]
