@@ -218,11 +218,12 @@ class Bench:
 
             once()  # warm-up: program build, caches
             runs = [once() for _ in range(plan.repeats)]
-        for stage in ("load", "bvh", "trace", "shade", "write"):
+        stages = ("load", "bvh", "trace", "build", "shade", "write")  # in order, no overlap
+        for stage in stages:
             seconds = statistics.median(r[stage] for r in runs)
             self.rows.append(row("stages", "opencl-fast", stage, seconds, plan.repeats,
                                  width=scene.width, height=scene.height))
-        total = statistics.median(sum(r.values()) for r in runs)
+        total = statistics.median(sum(r[s] for s in stages) for r in runs)
         self.rows.append(row("stages", "opencl-fast", "render", total, plan.repeats,
                              width=scene.width, height=scene.height))
         self.progress.step("stages")

@@ -8,9 +8,10 @@
                "mpix_s", "max_rel_error", "rms_error", "floor_ratio"}, ...]}
 
 sweep: methods | size | lights | shininess | mesh | stages | threads; stage: shade | floor |
-bvh | trace | raygen | load | write | render. Errors are against the float64 reference of the
-same hit buffer: max_rel_error is the contract error of docs/lighting.md on the beauty,
-rms_error the root mean square difference over its largest value M. floor_ratio is
+bvh | trace | raygen | load | build | write | render (build: what was left of the OpenCL
+warm-up once tracing ended; render: the sum of the stages). Errors are against the float64
+reference of the same hit buffer: max_rel_error is the contract error of docs/lighting.md on
+the beauty, rms_error the root mean square difference over its largest value M. floor_ratio is
 median_s / the memory floor's median_s at the same size (null where no floor was measured).
 Fields that do not apply to a row are null.
 """
@@ -26,7 +27,7 @@ ROW = {"sweep": str, "method": str, "stage": str, "width": int, "height": int, "
        "threads": int, "repeats": int, "median_s": float, "mpix_s": float,
        "max_rel_error": float, "rms_error": float, "floor_ratio": float}
 SWEEPS = {"methods", "size", "lights", "shininess", "mesh", "stages", "threads"}
-STAGES = {"shade", "floor", "bvh", "trace", "raygen", "load", "write", "render"}
+STAGES = {"shade", "floor", "bvh", "trace", "raygen", "load", "build", "write", "render"}
 REQUIRED_IN_ROW = {"sweep", "method", "stage", "repeats", "median_s"}
 
 

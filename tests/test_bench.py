@@ -40,7 +40,7 @@ def test_every_method_and_sweep(quick):
     ref = [r for r in rows if r["method"] == "numpy-float64"]
     assert all(r["max_rel_error"] == 0 for r in ref)  # the reference against itself
     stages = {r["stage"] for r in rows if r["sweep"] == "stages"}
-    assert stages == {"load", "bvh", "trace", "shade", "write", "render"}
+    assert stages == {"load", "bvh", "trace", "build", "shade", "write", "render"}
 
 
 def test_charts_written(quick):

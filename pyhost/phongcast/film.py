@@ -174,10 +174,18 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
 
 
+PREVIEW_ROWS = 256  # rows encoded at a time: the float temporaries stay a few MB
+
+
 def preview_rgb8(beauty: np.ndarray, exposure: float = 0.0) -> np.ndarray:
-    """The beauty image scaled by 2^exposure, clamped, sRGB-encoded, 8 bits."""
-    rgb = beauty[..., :3].astype(np.float32) * np.float32(2.0**exposure)
-    return np.round(srgb_encode(rgb) * 255).astype(np.uint8)
+    """The beauty image scaled by 2^exposure, clamped, sRGB-encoded, 8 bits; in bands of rows,
+    so that a 4K preview does not hold five image-sized float copies at once."""
+    out = np.empty((*beauty.shape[:2], 3), np.uint8)
+    scale = np.float32(2.0**exposure)
+    for row in range(0, beauty.shape[0], PREVIEW_ROWS):
+        band = beauty[row:row + PREVIEW_ROWS, :, :3].astype(np.float32) * scale
+        out[row:row + PREVIEW_ROWS] = np.round(srgb_encode(band) * 255)
+    return out
 
 
 def write_png(path: Path, beauty: np.ndarray, exposure: float = 0.0) -> None:
