@@ -104,7 +104,7 @@ def mesh_times(doc: dict, out: Path) -> None:
 
 def stages(doc: dict, out: Path) -> None:
     rows = [r for r in _rows(doc, "stages") if r["stage"] != "render"]
-    fig, ax = plt.subplots(figsize=(6.5, 2.8))
+    fig, ax = plt.subplots(figsize=(6.5, 3.4))
     left = 0.0
     for i, r in enumerate(rows):
         ax.barh([0], [r["median_s"]], left=left, color=f"C{i}",
@@ -114,7 +114,7 @@ def stages(doc: dict, out: Path) -> None:
     ax.set_xlabel("seconds (median)")
     ax.set_title(f"A whole render, {rows[0]['width']}x{rows[0]['height']}, by stage\n"
                  f"{_subtitle(doc)}", fontsize=9)
-    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.35))
+    ax.legend(fontsize=8, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.3))
     fig.tight_layout()
     fig.savefig(out / "stages.png", dpi=100)
     plt.close(fig)
