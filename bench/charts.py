@@ -13,6 +13,20 @@ COLORS = {"numpy-float64": "C0", "numpy-float32": "C1", "opencl-fast": "C2",
           "opencl-accurate": "C3", "copy-floor": "grey"}
 
 
+def finish(fig, ax, xlabel: str, ylabel: str, title: str, path: Path, log: bool = True) -> None:
+    """Label, lay out, save as PNG and close: the end of every chart."""
+    if log:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def _rows(doc: dict, sweep: str, stage: str | None = None) -> list[dict]:
     return [r for r in doc["rows"] if r["sweep"] == sweep and (stage is None
                                                                or r["stage"] == stage)]
@@ -50,17 +64,10 @@ def error_vs_throughput(doc: dict, out: Path) -> None:
             label="Pareto front", zorder=2)
     if floor:
         ax.axvline(floor[0]["mpix_s"], color="grey", ls=":", label="memory floor")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
     r0 = rows[0]
-    ax.set_xlabel("throughput (Mpix/s)")
-    ax.set_ylabel("max relative error vs float64 (contract)")
-    ax.set_title(f"Error against speed, {r0['width']}x{r0['height']}, {r0['light_kinds']}\n"
-                 f"{_subtitle(doc)}", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "error_vs_throughput.png", dpi=100)
-    plt.close(fig)
+    finish(fig, ax, "throughput (Mpix/s)", "max relative error vs float64 (contract)",
+           f"Error against speed, {r0['width']}x{r0['height']}, {r0['light_kinds']}\n"
+           f"{_subtitle(doc)}", out / "error_vs_throughput.png")
 
 
 def _lines(doc: dict, sweep: str, x_key: str, y_key: str, xlabel: str, ylabel: str,
@@ -72,15 +79,7 @@ def _lines(doc: dict, sweep: str, x_key: str, y_key: str, xlabel: str, ylabel: s
             continue
         ax.plot([r[x_key] for r in rows], [r[y_key] for r in rows], "o-",
                 color=COLORS.get(name), label=name)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(f"{title}\n{_subtitle(doc)}", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    finish(fig, ax, xlabel, ylabel, f"{title}\n{_subtitle(doc)}", path)
 
 
 def mesh_times(doc: dict, out: Path) -> None:
@@ -89,17 +88,10 @@ def mesh_times(doc: dict, out: Path) -> None:
         rows = _rows(doc, "mesh", stage)
         ax.plot([r["triangles"] for r in rows], [r["median_s"] for r in rows], marker,
                 label=f"{stage} ({'build once' if stage == 'bvh' else 'one ray a pixel'})")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
     size = _rows(doc, "mesh", "trace")[0]
-    ax.set_xlabel("triangles")
-    ax.set_ylabel("seconds (median)")
-    ax.set_title(f"Embree BVH build and trace, {size['width']}x{size['height']}\n"
-                 f"{_subtitle(doc)}", fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "mesh_time_vs_triangles.png", dpi=100)
-    plt.close(fig)
+    finish(fig, ax, "triangles", "seconds (median)",
+           f"Embree BVH build and trace, {size['width']}x{size['height']}\n{_subtitle(doc)}",
+           out / "mesh_time_vs_triangles.png")
 
 
 def stages(doc: dict, out: Path) -> None:

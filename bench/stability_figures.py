@@ -21,6 +21,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from phongcast.bench.charts import finish
 
 from phongcast.accuracy import contract_error, fast_tolerance, one_light_scale
 from phongcast.camera import CameraFrame
@@ -100,13 +101,9 @@ def specular_error_vs_shininess(out: Path) -> dict:
     ax.loglog(shininess, [fast_tolerance(s) for s in shininess], "--",
               label="fast's stated bound")
     ax.axhline(1e-5, color="k", lw=0.8, ls=":", label="1e-5 contract")
-    ax.set_xlabel("shininess sh")
-    ax.set_ylabel("max contract error of the specular layer")
-    ax.set_title("Specular error against the float64 reference")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "specular_error_vs_shininess.png", dpi=100)
-    plt.close(fig)
+    finish(fig, ax, "shininess sh", "max contract error of the specular layer",
+           "Specular error against the float64 reference",
+           out / "specular_error_vs_shininess.png", log=False)
     return {"shininess": shininess.tolist(), **errors}
 
 
@@ -152,13 +149,10 @@ def position_error_vs_offset(out: Path) -> dict:
     ax.loglog(offsets, bary["max"], "s:", color="C1", alpha=0.5,
               label="(its max: grazing silhouette hits)")
     ax.loglog(offsets, offsets * 2.0**-24, ":", color="grey", label="float32 spacing / 2")
-    ax.set_xlabel("distance of the scene from the world origin")
-    ax.set_ylabel("hit position error, median and max (scene units)")
-    ax.set_title("Hit position of a unit sphere seen from 4 units")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "position_error_vs_offset.png", dpi=100)
-    plt.close(fig)
+    finish(fig, ax, "distance of the scene from the world origin",
+           "hit position error, median and max (scene units)",
+           "Hit position of a unit sphere seen from 4 units",
+           out / "position_error_vs_offset.png", log=False)
     return {"offset": offsets.tolist(), "naive": naive, "barycentric": bary}
 
 
