@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from phongcast.opencl import KERNEL_DIR, PRECISIONS, WORK_GROUP, build_program
+from phongcast.opencl import KERNEL_DIR, PRECISIONS, VECTOR_WIDTH, WORK_GROUP, build_program
 from phongcast.reference import shade_reference
 from phongcast.render import opencl_shader
 from phongcast.shading import Layers
@@ -58,7 +58,7 @@ class MemoryFloor:
         shader = opencl_shader(None, "fast")
         self.context, self.queue = shader.context, shader.queue
         program = build_program(shader.device_index, "floor.cl",
-                                (f"-DVW={self.VW}", "-DPHONG_ACCURATE=0", f"-I{KERNEL_DIR}"))
+                                (f"-DVW={VECTOR_WIDTH}", "-DPHONG_ACCURATE=0", f"-I{KERNEL_DIR}"))
         self.kernel = cl.Kernel(program, "copy_floor")
         self._buffers: dict[int, tuple] = {}
 
@@ -77,7 +77,7 @@ class MemoryFloor:
         ins = [cl.Buffer(self.context, mf.READ_ONLY | mf.USE_HOST_PTR, hostbuf=a)
                for a in (h.t, h.prim, h.u, h.v)]
         _, out = self._for(work)
-        blocks = -(-h.pixels // self.VW)
+        blocks = -(-h.pixels // VECTOR_WIDTH)
         groups = -(-blocks // WORK_GROUP)
         self.kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,), np.int32(h.pixels),
                     *ins, out)

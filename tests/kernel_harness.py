@@ -23,7 +23,6 @@ import pyopencl as cl
 import phongcast.opencl as ocl
 
 KERNEL_DIR = Path(ocl.__file__).parent / "kernels"
-VW = {"fast": 16, "accurate": 8}
 REAL = {"fast": np.float32, "accurate": np.float64}
 
 
@@ -66,7 +65,7 @@ __kernel void run(const int n, __global const real *in, __constant real *uniform
 @functools.cache
 def _program(source: str, precision: str):
     context, _, _ = ocl._context(ocl.default_device_index())
-    options = [f"-DPHONG_ACCURATE={int(precision == 'accurate')}", f"-DVW={VW[precision]}",
+    options = [f"-DPHONG_ACCURATE={int(precision == 'accurate')}", f"-DVW={ocl.VECTOR_WIDTH}",
                "-DN_DIRECTIONAL=0", "-DN_POINT=0", "-DN_SPOT=0", f"-I{KERNEL_DIR}"]
     return cl.Program(context, source).build(options=options)
 
@@ -81,7 +80,7 @@ def run(function: str, args: str, result: str, inputs: list, precision: str,
     """Evaluate `function` on the kernel. Inputs: per "s" an (N,) array, per "v" (N, 3), per
     "u" a number. Returns (N,) or (N, 3) float64."""
     real = REAL[precision]
-    vw = VW[precision]
+    vw = ocl.VECTOR_WIDTH
     count = max(len(np.atleast_1d(x)) for x, k in zip(inputs, args, strict=True)
                 if k not in "ut")
     block = vw * ocl.WORK_GROUP
