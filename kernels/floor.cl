@@ -16,5 +16,5 @@ __kernel void copy_floor(const int n, __global const float *hit_t, __global cons
     realv p = convert_realv(load_prims(hit_prim, base, n));
     // distinct values per plane, so that no store can be merged or skipped
     for (int c = 0; c < 20; ++c)
-        store_plane(planes + c * n, base, n, (c & 1 ? u : v) + (c & 2 ? t : p) + R(c));
+        store_plane(plane_at(planes, c, n), base, n, (c & 1 ? u : v) + (c & 2 ? t : p) + R(c));
 }

@@ -17,11 +17,17 @@ inline void store_plane(__global float *plane, int base, int n, realv value) {
         plane[base + k] = lanes.s[k];
 }
 
+// The start of plane c of n floats: in size_t, since c n passes 2^31 for images above 536
+// million pixels (32768 x 32768 is allowed).
+inline __global float *plane_at(__global float *planes, int c, int n) {
+    return planes + (size_t)c * (size_t)n;
+}
+
 // Three planes of n floats from `planes`: R, G, B (or X, Y, Z).
 inline void store_vec3(__global float *planes, int base, int n, vec3 value) {
     store_plane(planes, base, n, value.x);
-    store_plane(planes + n, base, n, value.y);
-    store_plane(planes + 2 * n, base, n, value.z);
+    store_plane(plane_at(planes, 1, n), base, n, value.y);
+    store_plane(plane_at(planes, 2, n), base, n, value.z);
 }
 
 #endif

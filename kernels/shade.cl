@@ -68,7 +68,7 @@ __kernel void shade(const int n,  // pixels
                         background);
     }
     store_vec3(beauty, base, n, color);
-    store_plane(beauty + 3 * n, base, n, pick(hit, (realv)(R(1)), (realv)(R(0))));  // alpha
+    store_plane(plane_at(beauty, 3, n), base, n, pick(hit, (realv)(R(1)), (realv)(R(0))));  // alpha
     store_vec3(out_diffuse, base, n, diffuse);
     store_vec3(out_specular, base, n, specular);
     store_vec3(out_ambient, base, n, ambient);
