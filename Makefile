@@ -9,6 +9,7 @@ SOURCES := pyproject.toml $(shell find pyhost kernels bench scenes -type f -not 
 $(VENV)/.installed: $(SOURCES)
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
+	rm -rf build  # setuptools' build folder would carry removed files into the wheel
 	$(PY) -m pip install --quiet ".[test,bench]"
 	touch $@
 
