@@ -11,7 +11,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from phongcast.opencl import KERNEL_DIR, PRECISIONS, VECTOR_WIDTH, WORK_GROUP, build_program
+from phongcast.opencl import (
+    PRECISIONS,
+    VECTOR_WIDTH,
+    WORK_GROUP,
+    build_program,
+    common_options,
+)
 from phongcast.reference import shade_reference
 from phongcast.render import opencl_shader
 from phongcast.shading import Layers
@@ -58,7 +64,7 @@ class MemoryFloor:
         shader = opencl_shader(None, "fast")
         self.context, self.queue = shader.context, shader.queue
         program = build_program(shader.device_index, "floor.cl",
-                                (f"-DVW={VECTOR_WIDTH}", "-DPHONG_ACCURATE=0", f"-I{KERNEL_DIR}"))
+                                tuple(common_options("fast")))
         self.kernel = cl.Kernel(program, "copy_floor")
         self._buffers: dict[int, tuple] = {}
 

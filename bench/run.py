@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phongcast.accuracy import contract_error, one_light_scale
+from phongcast.accuracy import contract_error, contract_floor
 from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
 from phongcast.hits import Tracer, trace_primary
@@ -138,7 +138,7 @@ class Bench:
         self.rows.append(row(sweep, "copy-floor", "floor", floor_s, plan.repeats, work=work,
                              floor=floor_s))
         ref_runs: list[Layers] = []
-        scale = 1e-6 * one_light_scale(work.inputs)
+        scale = contract_floor(work.inputs)
         for method in methods:
             result: list[Layers] = []
             repeats = plan.repeats if method.opencl else plan.numpy_repeats

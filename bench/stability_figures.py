@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from phongcast.bench.charts import finish
 
-from phongcast.accuracy import contract_error, fast_tolerance, one_light_scale
+from phongcast.accuracy import contract_error, contract_floor, fast_tolerance
 from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
 from phongcast.hits import Tracer, trace_primary
@@ -91,7 +91,7 @@ def specular_error_vs_shininess(out: Path) -> dict:
         scene = replace(scene, camera=replace(scene.camera, look_at=(0.0, 0.0, 1.0)))
         _, hits, inputs = traced(scene)
         ref = shade_reference(hits, inputs)
-        floor = 1e-6 * one_light_scale(inputs)
+        floor = contract_floor(inputs)
         for precision in errors:
             layers = opencl_shader(None, precision).shade(hits, inputs)
             errors[precision].append(contract_error(layers.specular, ref.specular, floor))

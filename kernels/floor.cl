@@ -10,6 +10,8 @@ __kernel void copy_floor(const int n, __global const float *hit_t, __global cons
                          __global const float *hit_u, __global const float *hit_v,
                          __global float *planes /* 20 planes of n floats */) {
     const int base = get_global_id(0) * VW;
+    if (base >= n)  // the grid is rounded up to whole work-groups
+        return;
     realv t = convert_realv(load_floats(hit_t, base, n));
     realv u = convert_realv(load_floats(hit_u, base, n));
     realv v = convert_realv(load_floats(hit_v, base, n));

@@ -7,12 +7,9 @@
 #include "geometry.h"
 #include "phong.h"
 
-#define MATERIAL_FIELDS 16
-#define M_DIFFUSE 0
-#define M_SPECULAR 3
-#define M_AMBIENT 6
-#define M_EMISSIVE 9
-#define M_SHININESS 12
+#ifndef M_SHININESS
+#error "MATERIAL_FIELDS and M_* come from the host (shading.layout_defines)"
+#endif
 
 // VW floats from `base`, whole-vector loads but for the image's last, partial block.
 inline floatv load_floats(__global const float *a, int base, int n) {

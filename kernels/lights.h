@@ -5,16 +5,9 @@
 
 #include "vec3.h"
 
-#define LIGHT_FIELDS 16
-#define L_POSITION 0
-#define L_DIRECTION 3
-#define L_COLOR 6
-#define L_SPECULAR 9
-#define L_INTENSITY 12
-#define L_INV_RANGE 13
-#define L_COS_OUTER 14
-#define L_INV_CONE_WIDTH 15
-#define DISTANCE_FLOOR R(1e-4)
+#ifndef L_INV_CONE_WIDTH
+#error "LIGHT_FIELDS, L_* and DISTANCE_FLOOR come from the host (shading.layout_defines)"
+#endif
 
 typedef struct {
     vec3 l;     // unit vector towards the light (0 where the light sits on the point)
@@ -63,7 +56,7 @@ inline IncidentLight directional_light(__constant const real *row) {
 inline IncidentLight point_light(__constant const real *row, vec3 p) {
     IncidentLight in = light_colors(row);
     vec3 to_light = v3_sub(row_vec3(row, L_POSITION), p);
-    realv d = at_least(sqrt(v3_dot(to_light, to_light)), DISTANCE_FLOOR);
+    realv d = at_least(sqrt(v3_dot(to_light, to_light)), R(DISTANCE_FLOOR));
     in.l = v3_scale(to_light, R(1) / d);
     in.att = row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d);
     return in;

@@ -45,6 +45,8 @@ __kernel void shade(const int n,  // pixels
                     __global float *out_emissive, __global float *out_depth,
                     __global float *out_normal) {
     const int base = get_global_id(0) * VW;
+    if (base >= n)  // the grid is rounded up to whole work-groups
+        return;
     int_lanes prim = {load_prims(hit_prim, base, n)};
     maskv hit = convert_maskv(prim.v >= 0);
     vec3 background = row_vec3(environment, 3);

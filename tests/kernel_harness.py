@@ -15,14 +15,12 @@ sees exactly the values the kernel saw.
 from __future__ import annotations
 
 import functools
-from pathlib import Path
 
 import numpy as np
 import pyopencl as cl
 
 import phongcast.opencl as ocl
 
-KERNEL_DIR = Path(ocl.__file__).parent / "kernels"
 REAL = {"fast": np.float32, "accurate": np.float64}
 
 
@@ -65,8 +63,8 @@ __kernel void run(const int n, __global const real *in, __constant real *uniform
 @functools.cache
 def _program(source: str, precision: str):
     context, _, _ = ocl._context(ocl.default_device_index())
-    options = [f"-DPHONG_ACCURATE={int(precision == 'accurate')}", f"-DVW={ocl.VECTOR_WIDTH}",
-               "-DN_DIRECTIONAL=0", "-DN_POINT=0", "-DN_SPOT=0", f"-I{KERNEL_DIR}"]
+    options = ["-DN_DIRECTIONAL=0", "-DN_POINT=0", "-DN_SPOT=0",
+               *ocl.common_options(precision)]
     return cl.Program(context, source).build(options=options)
 
 

@@ -7,13 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENES, trace_scene
-from phongcast.accuracy import (
-    ACCURATE_TOLERANCE,
-    contract_error,
-    fast_tolerance,
-    max_shininess,
-    one_light_scale,
-)
+from phongcast.accuracy import contract_error, contract_floor, max_shininess, tolerance
 from phongcast.shading import Layers
 
 SHIPPED = sorted(p.stem for p in SCENES.glob("*.toml"))
@@ -41,8 +35,8 @@ def test_scenes_are_shipped():
 def test_opencl_matches_reference(traced, reference, precision):
     layers = traced.shade("opencl", precision)
     sh = max_shininess(traced.inputs)
-    tol = ACCURATE_TOLERANCE if precision == "accurate" else fast_tolerance(sh)
-    floor = 1e-6 * one_light_scale(traced.inputs)
+    tol = tolerance(precision, traced.inputs)
+    floor = contract_floor(traced.inputs)
     for name in LAYERS:
         got, want = getattr(layers, name), getattr(reference, name)
         err = contract_error(got, want, floor)

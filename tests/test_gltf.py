@@ -172,3 +172,47 @@ def test_bad_gltf_is_a_clean_error(tmp_path):
     doc = plane_gltf([{"extensions": {"KHR_lights_punctual": {"light": 5}}}], [])
     with pytest.raises(SceneError, match=r"nodes\[1\].*names no light"):
         load_scene(write(tmp_path, doc, "nolight.gltf"))
+
+
+@pytest.mark.parametrize(("light", "key", "message"), [
+    ({"type": "point", "range": 0}, "lights[0].range", "greater than 0"),
+    ({"type": "point", "intensity": -1}, "lights[0].intensity", "at least 0"),
+    ({"type": "point", "color": [1, -1, 0]}, "lights[0].color", "non-negative"),
+    ({"type": "spot", "spot": {"innerConeAngle": 0.6, "outerConeAngle": 0.3}},
+     "lights[0].outer_angle", "between inner_angle"),
+    ({"type": "area"}, "lights[0].type", "must be one of"),
+])
+def test_gltf_lights_follow_the_scene_rules(tmp_path, light, key, message):
+    doc = plane_gltf([{"translation": [0, 2, 0], "rotation": DOWN,
+                       "extensions": {"KHR_lights_punctual": {"light": 0}}}], [light])
+    with pytest.raises(SceneError, match=message) as caught:
+        load_scene(write(tmp_path, doc))
+    assert caught.value.key == f"extensions.KHR_lights_punctual.{key}"
+
+
+def test_gltf_camera_follows_the_scene_rules(tmp_path):
+    doc = plane_gltf([{"camera": 0, "translation": [0, H, 0], "rotation": DOWN}], [],
+                     cameras=[{"type": "perspective", "perspective": {"znear": 0.1}}])
+    with pytest.raises(SceneError, match="is required") as caught:
+        load_scene(write(tmp_path, doc, "noyfov.gltf"))
+    assert caught.value.key == "cameras[0].perspective.yfov"
+    doc["cameras"][0]["perspective"]["yfov"] = math.pi  # 180 degrees
+    with pytest.raises(SceneError, match="strictly between 0 and 180"):
+        load_scene(write(tmp_path, doc, "wide.gltf"))
+
+
+def test_mirrored_node_is_lit_as_its_unmirrored_twin(tmp_path):
+    """A node scaled by -1 in x turns its triangles' winding around; phongcast winds them back,
+    so the plane under a light straight down is still lit from the front, normal +y."""
+    camera_node, cameras = overhead_camera()
+    results = []
+    for sign in (1, -1):
+        doc = plane_gltf([camera_node, {"rotation": DOWN,
+                                        "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+                         [{"type": "directional"}], cameras=cameras)
+        doc["nodes"][0]["scale"] = [sign, 1, 1]
+        _, layers = render_gltf(write(tmp_path, doc, f"mirror{sign}.gltf"))
+        results.append(layers)
+    for layers in results:
+        np.testing.assert_allclose(layers.diffuse, 1.0, rtol=1e-6)
+        np.testing.assert_allclose(layers.normal[..., 1], 1.0, rtol=1e-6)

@@ -103,8 +103,8 @@ def test_no_holes_at_shared_edges_and_vertices(scene_file):
 @pytest.mark.parametrize("height", [1e-2, 1e-4])
 def test_grazing_rays_on_a_plane(scene_file, height):
     """A camera just above a plane, looking along it: the rays meet it at angles down to
-    about height/distance. Every hit lies on the plane (y = 0 to float32 precision) and its
-    distance matches the ray-plane closed form t = height / (-d_y)."""
+    about height/distance. Every ray that meets the plane hits it, at the distance of the
+    ray-plane closed form t = height / (-d_y); rays going up miss; shading stays finite."""
     path = scene_file(f"""
         [image]
         width = 32

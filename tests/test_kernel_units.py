@@ -76,7 +76,8 @@ def test_specular_power(precision):
     X, S = (a.ravel() for a in np.meshgrid(x, sh))
     hard = np.array([[0, 0], [0, 1], [0, 1e6], [1, 0], [1, 1], [1, 1e6], [0.5, 1e6],
                      [1e-45, 0.01], [1e-38, 1e-3], [1 - 2**-24, 1e6], [0.999999, 1e4],
-                     [2**-126, 1], [np.nextafter(np.float32(1), 0), 1e4], [0.9, 1e-6]])
+                     [2**-126, 1], [np.nextafter(np.float32(1), 0), 1e4], [0.9, 1e-6],
+                     [1 + 2**-23, 1e38], [1 + 2**-23, 1e6]])  # r.v rounded above 1: clamped
     X = rounded(np.concatenate([X, hard[:, 0]]), precision)
     S = rounded(np.concatenate([S, hard[:, 1]]), precision)
     got = run("specular_power", "ss", "s", [X, S], precision)
@@ -86,8 +87,9 @@ def test_specular_power(precision):
         log_result = np.abs(np.log(np.where(want > 0, want, 1.0)))
     bound = U[precision] * (6 + 6 * log_result) * want + smallest
     check("specular_power", got, want, bound)
-    assert got[-14] == 1.0 and got[-11] == 1.0  # 0^0 = 1 (powr gives NaN), 1^0 = 1
-    assert got[-13] == 0.0 and got[-9] == 1.0  # 0^1 = 0, 1^1e6 = 1 exactly
+    assert got[-16] == 1.0 and got[-13] == 1.0  # 0^0 = 1 (powr gives NaN), 1^0 = 1
+    assert got[-15] == 0.0 and got[-11] == 1.0  # 0^1 = 0, 1^1e6 = 1 exactly
+    np.testing.assert_array_equal(got[-2:], 1.0)  # (1 + ulp)^1e38: 1, not inf
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -119,6 +121,8 @@ def test_distance_window(precision):
     want = ref.distance_window(d, inv_range)
     check("distance_window", got, want, np.full_like(want, 10 * U[precision]))
     assert (got[d * inv_range >= 1] == 0).all()  # exactly 0 from the range on
+    half = run("distance_window", "su", "s", [[5.0], inv_range], precision, header="lights.h")
+    assert half[0] == pytest.approx((15 / 16) ** 2, rel=10 * U[precision])  # (1 - 1/2^4)^2
     no_range = run("distance_window", "su", "s", [d, 0.0], precision, header="lights.h")
     np.testing.assert_array_equal(no_range, 1.0)  # inv_range = 0: no window
 
@@ -144,6 +148,9 @@ def test_spot_cone(precision):
     want = ref.spot_cone(cd, cos_outer, inv_width)
     check("spot_cone", got, want, np.full_like(want, 5 * U[precision]))
     assert (got[cd <= cos_outer] == 0).all() and got[-1] == 1.0
+    # halfway through a penumbra from cos 0.5 to 0.75 (exact in binary): (1/2)^2 exactly
+    mid = run("spot_cone", "suu", "s", [[0.625], 0.5, 4.0], precision, header="lights.h")
+    assert mid[0] == 0.25
     # inner = outer: the host floors the width at 1e-4, so the edge is steep but finite
     sharp = run("spot_cone", "suu", "s", [cd, cos_outer, 1e4], precision, header="lights.h")
     assert np.isfinite(sharp).all() and sharp.max() == 1.0

@@ -11,13 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import trace_scene
-from phongcast.accuracy import (
-    ACCURATE_TOLERANCE,
-    contract_error,
-    fast_tolerance,
-    max_shininess,
-    one_light_scale,
-)
+from phongcast.accuracy import contract_error, contract_floor, max_shininess, tolerance
 from phongcast.camera import CameraFrame
 from phongcast.scene import Camera, Light, Material, Scene, SceneObject
 from phongcast.shading import DISTANCE_FLOOR, Layers
@@ -99,7 +93,7 @@ def test_random_scenes(scene):
     traced = trace_scene(scene)
     ref = traced.shade("numpy")
     bound = upper_bound(traced, ref)
-    floor = 1e-6 * one_light_scale(traced.inputs)
+    floor = contract_floor(traced.inputs)
     sh = max_shininess(traced.inputs)
     for method, layers in (("numpy", ref), ("fast", traced.shade("opencl", "fast")),
                            ("accurate", traced.shade("opencl", "accurate"))):
@@ -109,7 +103,7 @@ def test_random_scenes(scene):
         excess = rgb_ - bound * (1 + 1e-5) - 1e-30
         assert (excess <= 0).all(), f"{method}: above the analytic bound by {excess.max():.3g}"
         if method != "numpy":
-            tol = ACCURATE_TOLERANCE if method == "accurate" else fast_tolerance(sh)
+            tol = tolerance(method, traced.inputs)
             for name in ("beauty", *Layers.TERMS):
                 err = contract_error(getattr(layers, name), getattr(ref, name), floor)
                 assert err <= tol, f"{method} {name}: {err:.3g} > {tol:.3g} (sh {sh:g})"

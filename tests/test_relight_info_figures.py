@@ -15,14 +15,22 @@ from phongcast.scene import load_lights, load_scene
 SMALL = RenderOptions(width=96, height=72)
 
 
-def test_relight_equals_a_full_render_with_those_lights():
+def test_relight_equals_a_full_render_with_those_lights(monkeypatch):
     """The hit buffer does not depend on the lights: shading new lights on it gives exactly
-    what tracing again would, and traces nothing."""
+    what tracing again would, and traces nothing (tracing is made to fail while it runs)."""
+    import phongcast.render as pipeline
+
     scene = load_scene(SCENES / "default.toml")
     other = load_lights(SCENES / "lights.toml", scene)
     first = render(scene, SMALL)
-    again = relight(first, other, SMALL)
     fresh = render(scene, SMALL, lights=other)
+
+    def no_tracing(*args, **kwargs):
+        raise AssertionError("relight traced or built a BVH")
+
+    monkeypatch.setattr(pipeline, "trace_primary", no_tracing)
+    monkeypatch.setattr(pipeline, "Tracer", no_tracing)
+    again = relight(first, other)
     assert again.hits is first.hits and not again.traced
     assert again.seconds["trace"] == 0 and again.seconds["bvh"] == 0
     for name in ("beauty", "diffuse", "specular"):

@@ -14,13 +14,7 @@ import pytest
 
 from conftest import trace_scene
 from kernel_harness import rounded, run
-from phongcast.accuracy import (
-    ACCURATE_TOLERANCE,
-    contract_error,
-    fast_tolerance,
-    max_shininess,
-    one_light_scale,
-)
+from phongcast.accuracy import contract_error, contract_floor, tolerance
 from phongcast.geometry import GeometryWarning
 from phongcast.scene import Light
 from phongcast.shading import Layers, light_row
@@ -54,11 +48,10 @@ def shade_all(path, fast_tol: float | None = None) -> dict[str, Layers]:
     (fast: fast_tolerance(sh) unless the case states its own bound)."""
     traced = trace_scene(path)
     out = {"numpy": traced.shade("numpy")}
-    floor = 1e-6 * one_light_scale(traced.inputs)
-    sh = max_shininess(traced.inputs)
+    floor = contract_floor(traced.inputs)
     for precision in ("fast", "accurate"):
         layers = traced.shade("opencl", precision)
-        tol = ACCURATE_TOLERANCE if precision == "accurate" else fast_tol or fast_tolerance(sh)
+        tol = fast_tol if precision == "fast" and fast_tol else tolerance(precision, traced.inputs)
         for name in ("beauty", *Layers.TERMS, "normal"):
             got, want = getattr(layers, name), getattr(out["numpy"], name)
             assert np.isfinite(got).all(), f"{precision} {name}: NaN or Inf"

@@ -59,6 +59,19 @@ def max_shininess(inputs: ShadingInputs) -> float:
     return float(inputs.materials[used, M_SHININESS].max()) if len(used) else 0.0
 
 
+def contract_floor(inputs: ShadingInputs) -> float:
+    """The floor of M: 1e-6 times the largest possible contribution of one light."""
+    return 1e-6 * one_light_scale(inputs)
+
+
+def tolerance(precision: str, inputs: ShadingInputs) -> float:
+    """The contract's tol for a precision mode on these inputs: 1e-5 for accurate, the fast
+    bound at the largest shininess the scene uses for fast."""
+    if precision == "accurate":
+        return ACCURATE_TOLERANCE
+    return fast_tolerance(max_shininess(inputs))
+
+
 def contract_error(c: np.ndarray, c_ref: np.ndarray, m_floor: float = 0.0) -> float:
     """The smallest tol for which c matches c_ref: max |c - c_ref| / max(|c_ref|, 0.1 M).
 

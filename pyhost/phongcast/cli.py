@@ -205,24 +205,24 @@ def _relit_path(out: Path | None, lights_file: Path) -> Path | None:
 def _render(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, args.memory_budget)
     relit = [(f, _relit_path(args.output, f), _relit_path(args.png, f)) for f in args.lights_from]
-    check_outputs(scene, args.output, args.png, *(p for _, exr, png in relit for p in (exr, png)))
+    check_outputs(scene, args.output, args.png, *(p for _, exr, png in relit for p in (exr, png)),
+                  inputs=tuple(args.lights_from))
     lights = [load_lights(f, scene) for f, _, _ in relit]  # every input checked before tracing
     options = RenderOptions(width=args.width, height=args.height, backend=args.backend,
                             precision=args.precision, device=args.device,
                             memory_budget=args.memory_budget)
     if args.backend == "opencl":
         opencl_shader(args.device, args.precision)  # a bad --device fails before any tracing
-    precision = args.precision if args.backend == "opencl" else "float64 reference"
-    stages = 5 + 2 * len(relit)
+    stages = 6 + 2 * len(relit)  # the five stages of render and its write; each relight, write
     with Progress(stages, "render", enabled=False if args.quiet else None, delay=1.0) as bar:
         result = render(scene, options, on_stage=bar.step)
-        write_outputs(result, args.output, args.png, args.exposure, precision)
+        write_outputs(result, args.output, args.png, args.exposure)
         bar.step("write")
         results = [(result, args.output, args.png)]
         for new_lights, (_, exr, png) in zip(lights, relit, strict=True):
-            again = relight(result, new_lights, options)
+            again = relight(result, new_lights)
             bar.step("relight")
-            write_outputs(again, exr, png, args.exposure, precision)
+            write_outputs(again, exr, png, args.exposure)
             bar.step("write")
             results.append((again, exr, png))
     for done, exr, png in results:
@@ -312,7 +312,7 @@ def _run(args: argparse.Namespace) -> int:
         if verbose and err.log:
             print(err.log, file=sys.stderr)
     except KeyboardInterrupt:
-        print("phongcast: interrupted; no output was written", file=sys.stderr)
+        print("phongcast: interrupted; no file was left half-written", file=sys.stderr)
         return 130
     except MemoryError:
         _error("out of memory; a smaller --width/--height needs less")

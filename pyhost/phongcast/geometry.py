@@ -275,10 +275,16 @@ def _checked(fail: Callable[[str], SceneError], warn: Callable[[str], None],
     # trimesh keeps the file's normals in its cache; computed ones are not there yet.
     from_file = "vertex_normals" in geom._cache
     normals = np.asarray(geom.vertex_normals, dtype=np.float64) if from_file else None
-    positions = positions @ transform[:3, :3].T + transform[:3, 3]
+    linear = transform[:3, :3]
+    det = float(np.linalg.det(linear))
+    if not (np.isfinite(det) and abs(det) > 1e-300):
+        raise fail("has a node transform that flattens it (a scale of 0)")
+    if det < 0:  # a mirroring transform turns the triangles inside out: wind them back
+        faces = faces[:, ::-1]
+    positions = positions @ linear.T + transform[:3, 3]
     if normals is not None:
         with np.errstate(invalid="ignore", over="ignore"):  # bad normals: replaced below
-            normals = normals @ np.linalg.inv(transform[:3, :3])
+            normals = normals @ np.linalg.inv(linear)
 
     v = positions[faces]
     cross = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])

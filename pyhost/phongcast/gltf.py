@@ -16,7 +16,19 @@ from typing import Any
 
 import numpy as np
 
-from .scene import DEFAULT_MEMORY_BUDGET, Camera, Light, Scene, SceneError, SceneObject
+from .scene import (
+    DEFAULT_MEMORY_BUDGET,
+    Camera,
+    Light,
+    Material,
+    Scene,
+    SceneError,
+    SceneObject,
+    Table,
+    check_brightness,
+    parse_camera,
+    parse_light,
+)
 
 GLB_MAGIC = 0x46546C67  # "glTF"
 GLB_JSON = 0x4E4F534A  # "JSON"
@@ -89,56 +101,70 @@ def _position_and_axis(matrix: np.ndarray) -> tuple[tuple[float, ...], tuple[flo
             tuple(float(c) for c in up / np.linalg.norm(up)))
 
 
-def gltf_lights(path: Path, doc: dict[str, Any], world: dict[int, np.ndarray]
-                ) -> tuple[Light, ...]:
+def _degrees(value: Any) -> Any:
+    """Radians to degrees, leaving a non-number for the scene rules to name."""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    return math.degrees(value) if number else value
+
+
+def gltf_lights(path: Path, doc: dict[str, Any], world: dict[int, np.ndarray],
+                camera: Camera) -> tuple[Light, ...]:
     """KHR_lights_punctual: cone angles from radians to degrees, range kept, intensity as a
-    unitless factor, colour as s_d (and s_s)."""
+    unitless factor, colour as s_d (and s_s); each light then passes the scene format's rules,
+    as a [[lights]] table would, under its glTF key path."""
     defined = doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
     lights = []
     for index, matrix in sorted(world.items()):
         ref = doc["nodes"][index].get("extensions", {}).get("KHR_lights_punctual")
         if ref is None:
             continue
-        key = f"nodes[{index}].extensions.KHR_lights_punctual.light"
         light_index = ref.get("light")
         if not isinstance(light_index, int) or not 0 <= light_index < len(defined):
-            raise SceneError(path, key, f"names no light of the {len(defined)} defined")
+            raise SceneError(path, f"nodes[{index}].extensions.KHR_lights_punctual.light",
+                             f"names no light of the {len(defined)} defined")
         spec = defined[light_index]
-        kind = spec.get("type")
         position, forward, _ = _position_and_axis(matrix)
-        common = {"color": tuple(float(c) for c in spec.get("color", [1, 1, 1])),
-                  "intensity": float(spec.get("intensity", 1.0))}
-        if kind == "directional":
-            lights.append(Light(kind="directional", direction=forward, **common))
-        elif kind in ("point", "spot"):
-            extra = {"range": float(spec["range"]) if "range" in spec else None}
-            if kind == "spot":
-                cone = spec.get("spot", {})
-                extra |= {"direction": forward,
-                          "inner_angle": math.degrees(float(cone.get("innerConeAngle", 0.0))),
-                          "outer_angle": math.degrees(float(cone.get("outerConeAngle",
-                                                                     math.pi / 4)))}
-            lights.append(Light(kind=kind, position=position, **common, **extra))
-        else:
-            raise SceneError(path, f"extensions.KHR_lights_punctual.lights[{light_index}].type",
-                             f"must be point, spot or directional, got {kind!r}")
+        table: dict[str, Any] = {"type": spec.get("type"),
+                                 "color": spec.get("color", [1.0, 1.0, 1.0]),
+                                 "intensity": spec.get("intensity", 1.0)}
+        if table["type"] in ("directional", "spot"):
+            table["direction"] = list(forward)
+        if table["type"] in ("point", "spot"):
+            table["position"] = list(position)
+            if "range" in spec:
+                table["range"] = spec["range"]
+        if table["type"] == "spot":
+            cone = spec.get("spot", {})
+            table["inner_angle"] = _degrees(cone.get("innerConeAngle", 0.0))
+            table["outer_angle"] = _degrees(cone.get("outerConeAngle", math.pi / 4))
+        lights.append(parse_light(path, f"extensions.KHR_lights_punctual.lights[{light_index}]",
+                                   table, camera))
     return tuple(lights)
 
 
-def gltf_camera(doc: dict[str, Any], world: dict[int, np.ndarray]) -> Camera | None:
+def gltf_camera(path: Path, doc: dict[str, Any], world: dict[int, np.ndarray]
+                ) -> Camera | None:
     """The first perspective camera placed by a node (its aspectRatio is ignored: the image
     size is the command line's), or None."""
     for index, matrix in sorted(world.items()):
         camera_index = doc["nodes"][index].get("camera")
         if camera_index is None:
             continue
-        camera = doc.get("cameras", [])[camera_index]
+        cameras = doc.get("cameras", [])
+        if not isinstance(camera_index, int) or not 0 <= camera_index < len(cameras):
+            raise SceneError(path, f"nodes[{index}].camera",
+                             f"names no camera of the {len(cameras)} defined")
+        camera = cameras[camera_index]
         if camera.get("type") != "perspective":
             continue
         position, forward, up = _position_and_axis(matrix)
-        look_at = tuple(p + f for p, f in zip(position, forward, strict=True))
-        fov = math.degrees(float(camera["perspective"]["yfov"]))
-        return Camera(position=position, look_at=look_at, up=up, fov=fov)
+        key = f"cameras[{camera_index}].perspective"
+        table = {"position": list(position), "up": list(up),
+                 "look_at": [p + f for p, f in zip(position, forward, strict=True)],
+                 "fov": _degrees(camera.get("perspective", {}).get("yfov"))}
+        if table["fov"] is None:
+            raise SceneError(path, f"{key}.yfov", "is required")
+        return parse_camera(Table(path, key, table, set(table)))
     return None
 
 
@@ -162,12 +188,19 @@ def load_gltf_scene(path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
     from .geometry import load_mesh_file
 
     doc = read_gltf_json(path)
-    world = world_matrices(doc)
-    camera = gltf_camera(doc, world)
-    if camera is None:  # the meshes are read twice only here, to frame them
-        parts = load_mesh_file(path, "meshes", path)
-        camera = framing_camera(np.concatenate([m.positions for m, _ in parts]))
-    scene = Scene(path=path, camera=camera,
-                  objects=(SceneObject(mesh=path, key="meshes"),),
-                  lights=gltf_lights(path, doc, world))
+    try:
+        world = world_matrices(doc)
+        camera = gltf_camera(path, doc, world)
+        if camera is None:  # the meshes are read twice only here, to frame them
+            parts = load_mesh_file(path, "meshes", path)
+            camera = framing_camera(np.concatenate([m.positions for m, _ in parts]))
+        lights = gltf_lights(path, doc, world, camera)
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as err:
+        if isinstance(err, SceneError):
+            raise
+        raise SceneError(path, "", f"is not a valid glTF scene ({type(err).__name__}: "
+                                   f"{err})") from None
+    check_brightness(path, lights, (0.0, 0.0, 0.0), [("", Material())])
+    scene = Scene(path=path, camera=camera, objects=(SceneObject(mesh=path, key="meshes"),),
+                  lights=lights)
     return scene.with_size(None, None, budget)

@@ -9,6 +9,7 @@ uses without a copy.
 from __future__ import annotations
 
 import functools
+import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .hits import HitBuffer
-from .shading import Layers, ShadingInputs
+from .shading import Layers, ShadingInputs, layout_defines
 
 KERNEL_DIR = Path(__file__).parent / "kernels"
 PRECISIONS = ("fast", "accurate")
@@ -120,9 +121,14 @@ class KernelConfig:
 
     def options(self) -> list[str]:
         return [f"-DN_DIRECTIONAL={self.directional}", f"-DN_POINT={self.point}",
-                f"-DN_SPOT={self.spot}",
-                f"-DPHONG_ACCURATE={int(self.precision == 'accurate')}",
-                f"-DVW={VECTOR_WIDTH}", f"-I{KERNEL_DIR}"]
+                f"-DN_SPOT={self.spot}", *common_options(self.precision)]
+
+
+def common_options(precision: str) -> list[str]:
+    """The build options every program of kernels/ takes: precision, vector width, include
+    path and the table layouts."""
+    return [f"-DPHONG_ACCURATE={int(precision == 'accurate')}", f"-DVW={VECTOR_WIDTH}",
+            f"-I{KERNEL_DIR}", *layout_defines()]
 
 
 @functools.cache
@@ -156,6 +162,26 @@ def _build_log(cl, program, device, err: Exception) -> str:
     return log.strip() or str(err)
 
 
+def _check_hits(hits: HitBuffer) -> None:
+    """The kernel reads the arrays as raw memory: their types and sizes must be right."""
+    for name, dtype in (("t", np.float32), ("prim", np.int32), ("u", np.float32),
+                        ("v", np.float32)):
+        a = getattr(hits, name)
+        if a.dtype != dtype or a.shape != (hits.pixels,) or not a.flags.c_contiguous:
+            raise ValueError(f"HitBuffer.{name} must be a contiguous {np.dtype(dtype).name} "
+                             f"array of {hits.pixels}, got {a.dtype} {a.shape}")
+
+
+def _check_layers(layers: Layers, hits: HitBuffer) -> None:
+    for name, channels in Layers.CHANNELS.items():
+        a = layers.planes[name]
+        if (a.dtype != np.float32 or a.shape != (channels, hits.height, hits.width)
+                or not a.flags.c_contiguous):
+            raise ValueError(f"out.planes[{name!r}] must be contiguous float32 "
+                             f"({channels}, {hits.height}, {hits.width}), got {a.dtype} "
+                             f"{a.shape}")
+
+
 class OpenCLShader:
     """Shades hit buffers on one device. Keep one per device: it keeps its programs and the
     buffers of the last `ShadingInputs`."""
@@ -169,10 +195,13 @@ class OpenCLShader:
         self._inputs: ShadingInputs | None = None
         self._geometry = None
         self._kernels: dict[KernelConfig, object] = {}
+        # One launch at a time: a kernel's arguments are set, then it is enqueued, and the
+        # render's warm-up thread shares this shader with the caller's.
+        self._lock = threading.Lock()
 
     @property
     def device_name(self) -> str:
-        return f"{self.device.platform.name} / {self.device.name}"
+        return _device_name(self.device)
 
     @property
     def real(self) -> type:
@@ -205,13 +234,13 @@ class OpenCLShader:
                 ("materials", inputs.materials), ("lights", inputs.lights.rows),
                 ("environment", environment))}
         self._table_buffers = {name: self._wrap(a) for name, a in self._tables.items()}
-        self._inputs = inputs
         lights = inputs.lights
         config = KernelConfig(lights.directional, lights.point, lights.spot, self.precision)
         if config not in self._kernels:
             program = build_program(self.device_index, "shade.cl", tuple(config.options()))
             self._kernels[config] = _cl().Kernel(program, "shade")
         self._kernel = self._kernels[config]
+        self._inputs = inputs  # last: a failed build leaves nothing half-bound
 
     def prepare(self, inputs: ShadingInputs, pixels: int = 1) -> None:
         """Build the program for `inputs` and launch it once, over the grid of an image of
@@ -226,9 +255,16 @@ class OpenCLShader:
               grid_pixels: int | None = None) -> Layers:
         """Shade every pixel of `hits`; `out` (float32 layers of the same size) is reused.
         grid_pixels: launch as for an image of that many pixels (see prepare)."""
+        with self._lock:
+            return self._shade(hits, inputs, out, grid_pixels)
+
+    def _shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None,
+               grid_pixels: int | None) -> Layers:
         cl = _cl()
+        _check_hits(hits)
         self._bind(inputs)
         layers = out if out is not None else Layers.touched(hits.width, hits.height)
+        _check_layers(layers, hits)
         ins = [self._wrap(a) for a in (hits.t, hits.prim, hits.u, hits.v)]
         outs = [self._wrap(layers.planes[name], writable=True) for name in OUTPUTS]
         mesh, tables = self._mesh_buffers, self._table_buffers

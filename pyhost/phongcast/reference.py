@@ -70,7 +70,8 @@ def specular_power(x, sh):
     """x^sh on [0, 1] with x^0 = 1, 0^0 included."""
     x, sh = np.broadcast_arrays(np.asarray(x), np.asarray(sh))
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(sh == 0, 1.0, np.where(x > 0, np.power(np.maximum(x, 0), sh), 0.0))
+        # r.v rounds above 1 by an ulp: clamped, as the kernel does, or a huge sh overflows
+        return np.where(sh == 0, 1.0, np.where(x > 0, np.power(np.clip(x, 0, 1), sh), 0.0))
 
 
 def specular_factor(n_dot_l, r, view, sh, gate=True):

@@ -40,8 +40,14 @@ class RenderResult:
     hits: HitBuffer
     layers: Layers
     device: str
+    options: RenderOptions = RenderOptions()  # what it was rendered with
     seconds: dict[str, float] = field(default_factory=dict)  # per stage
     traced: bool = True  # False: relit on an earlier render's hit buffer
+
+    @property
+    def precision(self) -> str:
+        """What the EXR records: the OpenCL precision, or the reference's."""
+        return self.options.precision if self.options.backend == "opencl" else "float64"
 
     def stats(self) -> dict[str, object]:
         return {**{k: round(v, 6) for k, v in self.seconds.items()}, "traced": self.traced,
@@ -94,10 +100,10 @@ class _Warmup:
             self.error = err
         self.seconds = time.perf_counter() - start
 
-    def join(self) -> Layers | None:
+    def join(self, raising: bool = True) -> Layers | None:
         if self.thread is not None:
             self.thread.join()
-        if self.error is not None:
+        if self.error is not None and raising:
             raise self.error
         return self.layers
 
@@ -127,23 +133,29 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
     inputs = shading_inputs(scene, geometry)
     lap("load")
     warmup = _Warmup(inputs, options, scene.width, scene.height)
-    tracer = Tracer(geometry)
-    lap("bvh")
-    hits = trace_primary(tracer, CameraFrame.from_camera(scene.camera, scene.width,
-                                                         scene.height))
-    lap("trace")
+    try:
+        tracer = Tracer(geometry)
+        lap("bvh")
+        hits = trace_primary(tracer, CameraFrame.from_camera(scene.camera, scene.width,
+                                                             scene.height))
+        lap("trace")
+    except BaseException:
+        warmup.join(raising=False)  # never leave it running on the shared shader
+        raise
     out = warmup.join()
     lap("build")  # what was left of the warm-up once tracing was done
     layers, device = shade(hits, inputs, options, out)
     lap("shade")
     seconds["build_overlapped"] = warmup.seconds
-    return RenderResult(scene, geometry, hits, layers, device, seconds)
+    return RenderResult(scene, geometry, hits, layers, device, options, seconds)
 
 
 def relight(result: RenderResult, lights: tuple[Light, ...],
-            options: RenderOptions = RenderOptions()) -> RenderResult:
-    """Shade new lights on the hit buffer of an earlier render. The hit buffer does not depend
-    on the lights: no BVH is built and no ray traced (bvh and trace are 0 in its stats)."""
+            options: RenderOptions | None = None) -> RenderResult:
+    """Shade new lights on the hit buffer of an earlier render, with its options unless others
+    are given. The hit buffer does not depend on the lights: no BVH is built and no ray traced
+    (bvh and trace are 0 in its stats)."""
+    options = result.options if options is None else options
     start = time.perf_counter()
     scene = replace(result.scene, lights=lights)
     inputs = shading_inputs(scene, result.geometry)
@@ -151,13 +163,14 @@ def relight(result: RenderResult, lights: tuple[Light, ...],
     layers, device = shade(result.hits, inputs, options)
     seconds = {"load": prepared - start, "bvh": 0.0, "trace": 0.0,
                "shade": time.perf_counter() - prepared}
-    return RenderResult(scene, result.geometry, result.hits, layers, device, seconds,
+    return RenderResult(scene, result.geometry, result.hits, layers, device, options, seconds,
                         traced=False)
 
 
-def check_outputs(scene: Scene, *outputs: Path | None) -> None:
-    """Refuse, before rendering, outputs that would overwrite an input or cannot be written."""
-    inputs = [scene.path] + [o.mesh for o in scene.objects if o.mesh]
+def check_outputs(scene: Scene, *outputs: Path | None, inputs: tuple[Path, ...] = ()) -> None:
+    """Refuse, before rendering, outputs that would overwrite an input (the scene, its meshes,
+    the other `inputs`, such as lights files) or cannot be written."""
+    inputs = [scene.path, *(o.mesh for o in scene.objects if o.mesh), *inputs]
     given = [out for out in outputs if out is not None]
     for i, out in enumerate(given):
         if any(_same_file(out, path) for path in inputs):
@@ -185,23 +198,23 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-def metadata(result: RenderResult, precision: str) -> dict[str, str]:
+def metadata(result: RenderResult) -> dict[str, str]:
     from . import __version__
 
     scene = result.scene
     cam = scene.camera
     digest = hashlib.sha256(scene.path.read_bytes()).hexdigest() if scene.path.is_file() else ""
     return {"version": __version__, "scene": str(scene.path), "scene_sha256": digest,
-            "device": result.device, "precision": precision,
+            "device": result.device, "precision": result.precision,
             "camera": f"position={list(cam.position)} look_at={list(cam.look_at)} "
                       f"up={list(cam.up)} fov={cam.fov}"}
 
 
 def write_outputs(result: RenderResult, exr: Path, png: Path | None = None,
-                  exposure: float = 0.0, precision: str = "fast") -> None:
+                  exposure: float = 0.0) -> None:
     start = time.perf_counter()
     with all_or_nothing():  # a failed PNG leaves the earlier EXR too
-        write_exr(exr, result.layers, metadata(result, precision))
+        write_exr(exr, result.layers, metadata(result))
         if png is not None:
             write_png(png, result.layers.beauty, exposure)
     result.seconds["write"] = time.perf_counter() - start

@@ -206,7 +206,7 @@ _LIGHT_KEY_OWNERS = _owners(_LIGHT_KEYS)
 _SHAPE_KEY_OWNERS = _owners(SHAPE_DEFAULTS)
 
 
-class _Table:
+class Table:
     """One TOML table being read: typed getters with defaults, and a check for unknown keys."""
 
     def __init__(self, file: Path, path: str, value: Any, allowed: Iterable[str] | None = None
@@ -338,7 +338,7 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _finite(table: _Table, name: str, value: Any, index: int | None = None) -> float:
+def _finite(table: Table, name: str, value: Any, index: int | None = None) -> float:
     if not _is_number(value):
         raise table.error(name, f"must be a number, got {_kind(value)}", index)
     try:
@@ -467,8 +467,8 @@ def load_lights(path: Path | str, scene: Scene) -> tuple[Light, ...]:
         data = read_input(path, "lights file")
     except UnreadableFile as err:
         raise SceneError(path, "", str(err)) from None
-    top = _Table(path, "", parse_toml(path, data), _TOP_KEYS)
-    lights = tuple(_parse_light(path, f"lights[{i}]", value, scene.camera)
+    top = Table(path, "", parse_toml(path, data), _TOP_KEYS)
+    lights = tuple(parse_light(path, f"lights[{i}]", value, scene.camera)
                    for i, value in enumerate(_array(top, "lights")))
     keyed = [("", Material())] + [(f"materials.{n}", m) for n, m in scene.materials.items()]
     check_brightness(path, lights, scene.ambient, keyed)
@@ -476,21 +476,21 @@ def load_lights(path: Path | str, scene: Scene) -> tuple[Light, ...]:
 
 
 def parse_scene(doc: dict[str, Any], path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
-    top = _Table(path, "", doc, _TOP_KEYS)
-    image = _Table(path, "image", top._get("image", {}), {"width", "height"})
+    top = Table(path, "", doc, _TOP_KEYS)
+    image = Table(path, "image", top._get("image", {}), {"width", "height"})
     width = image.integer("width", 640, 1, MAX_SIDE)
     height = image.integer("height", 480, 1, MAX_SIDE)
     check_image_size(path, width, height, budget)
 
-    camera = _parse_camera(_Table(path, "camera", top._get("camera", _REQUIRED), _CAMERA_KEYS))
+    camera = parse_camera(Table(path, "camera", top._get("camera", _REQUIRED), _CAMERA_KEYS))
 
-    mats_table = _Table(path, "materials", top._get("materials", {}))
-    materials = {name: _parse_material(_Table(path, mats_table.key(name), value, _MATERIAL_KEYS))
+    mats_table = Table(path, "materials", top._get("materials", {}))
+    materials = {name: _parse_material(Table(path, mats_table.key(name), value, _MATERIAL_KEYS))
                  for name, value in mats_table.data.items()}
 
     objects = tuple(_parse_object(path, f"objects[{i}]", value, materials)
                     for i, value in enumerate(_array(top, "objects")))
-    lights = tuple(_parse_light(path, f"lights[{i}]", value, camera)
+    lights = tuple(parse_light(path, f"lights[{i}]", value, camera)
                    for i, value in enumerate(_array(top, "lights")))
     ambient = top.color("ambient", (0.0, 0.0, 0.0))
     background = top.color("background", (0.0, 0.0, 0.0))
@@ -529,14 +529,14 @@ def check_brightness(file: Path | str, lights: Iterable[Light], ambient: Vec3,
                                     f"{_fmt(FLOAT32_LIMIT)} that float32 images hold")
 
 
-def _array(top: _Table, name: str) -> list[Any]:
+def _array(top: Table, name: str) -> list[Any]:
     value = top._get(name, [])
     if not isinstance(value, list):
         raise top.error(name, f"must be an array of tables ([[{name}]]), got {_kind(value)}")
     return value
 
 
-def _parse_camera(t: _Table) -> Camera:
+def parse_camera(t: Table) -> Camera:
     position = t.vec3("position")
     look_at = t.vec3("look_at", (0.0, 0.0, 0.0))
     up = t.direction("up", (0.0, 1.0, 0.0))
@@ -560,7 +560,7 @@ def _parse_camera(t: _Table) -> Camera:
     return Camera(position=position, look_at=look_at, up=up, fov=fov)
 
 
-def _parse_material(t: _Table) -> Material:
+def _parse_material(t: Table) -> Material:
     return Material(diffuse=t.color("diffuse", (0.8, 0.8, 0.8)),
                     specular=t.color("specular", (0.0, 0.0, 0.0), grey=True),
                     shininess=t.number("shininess", 32.0, lo=0.0, hi=FLOAT32_LIMIT),
@@ -570,7 +570,7 @@ def _parse_material(t: _Table) -> Material:
 
 def _parse_object(file: Path, path: str, value: Any, materials: dict[str, Material]
                   ) -> SceneObject:
-    t = _Table(file, path, value)
+    t = Table(file, path, value)
     t.only(_OBJECT_KEYS | set(_SHAPE_KEY_OWNERS))  # typos first: `shap` is not "no shape"
     mesh, shape = t.string("mesh", None), t.string("shape", None)
     if mesh is not None and shape is not None:
@@ -600,7 +600,7 @@ def _parse_object(file: Path, path: str, value: Any, materials: dict[str, Materi
                        scale=t.positive_vec3("scale", (1.0, 1.0, 1.0)), key=path)
 
 
-def _shape_params(t: _Table, defaults: dict[str, Any]) -> dict[str, Any]:
+def _shape_params(t: Table, defaults: dict[str, Any]) -> dict[str, Any]:
     params: dict[str, Any] = {}
     for name, default in defaults.items():
         if name == "subdivisions":
@@ -617,8 +617,8 @@ def _did_you_mean(word: str, choices: Iterable[str]) -> str:
     return f" (did you mean '{near[0]}'?)" if near else ""
 
 
-def _parse_light(file: Path, path: str, value: Any, camera: Camera) -> Light:
-    t = _Table(file, path, value)
+def parse_light(file: Path, path: str, value: Any, camera: Camera) -> Light:
+    t = Table(file, path, value)
     t.only(_LIGHT_KEY_OWNERS)  # typos first: `typ` is not "no type"
     kind = t._get("type", None)
     if kind is None:

@@ -1,8 +1,8 @@
 """What both shaders read besides the hit buffer: lights and materials packed into tables.
 
 The tables are float64 and camera-relative; the OpenCL shader casts them to its precision, the
-reference reads them as they are. Their layouts are mirrored in kernels/lights.h and
-kernels/phong.h (the LIGHT_* and MATERIAL_* offsets).
+reference reads them as they are. Their layouts are defined here only: the kernels get them as
+build options (layout_defines).
 """
 
 from __future__ import annotations
@@ -28,6 +28,15 @@ M_DIFFUSE, M_SPECULAR, M_AMBIENT, M_EMISSIVE, M_SHININESS = 0, 3, 6, 9, 12
 DISTANCE_FLOOR = 1e-4  # d = max(|L|, 1e-4): no division by zero at a point light
 CONE_WIDTH_FLOOR = 1e-4  # max(cos(inner) - cos(outer), 1e-4): inner = outer stays finite
 KIND_ORDER = ("directional", "point", "spot")
+
+
+def layout_defines() -> list[str]:
+    """The table layouts and the distance floor as OpenCL build options (-DNAME=value)."""
+    names = ("LIGHT_FIELDS", "L_POSITION", "L_DIRECTION", "L_COLOR", "L_SPECULAR",
+             "L_INTENSITY", "L_INV_RANGE", "L_COS_OUTER", "L_INV_CONE_WIDTH", "MATERIAL_FIELDS",
+             "M_DIFFUSE", "M_SPECULAR", "M_AMBIENT", "M_EMISSIVE", "M_SHININESS",
+             "DISTANCE_FLOOR")
+    return [f"-D{name}={globals()[name]!r}" for name in names]
 
 
 @dataclass(frozen=True)
