@@ -80,7 +80,7 @@ def ungated_specular(out: Path) -> dict:
 def specular_error_vs_shininess(out: Path) -> dict:
     import matplotlib.pyplot as plt
 
-    shininess = np.logspace(0, 4, 13)
+    shininess = np.array([1, 3, 10, 32, 100, 316, 1000, 3162, 10000], dtype=np.float64)
     errors: dict[str, list[float]] = {"fast": [], "accurate": []}
     for sh in shininess:
         # a narrower view for a narrower lobe, so the highlight spans many pixels

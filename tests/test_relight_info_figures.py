@@ -18,7 +18,9 @@ SMALL = RenderOptions(width=96, height=72)
 def test_relight_equals_a_full_render_with_those_lights(monkeypatch):
     """The hit buffer does not depend on the lights: shading new lights on it gives exactly
     what tracing again would, and traces nothing (tracing is made to fail while it runs)."""
-    import phongcast.render as pipeline
+    import importlib
+
+    pipeline = importlib.import_module("phongcast.render")  # the module, not the function
 
     scene = load_scene(SCENES / "default.toml")
     other = load_lights(SCENES / "lights.toml", scene)

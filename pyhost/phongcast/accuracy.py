@@ -36,8 +36,8 @@ def fast_tolerance(sh: float) -> float:
     peak, where the contract judges relatively, x is close to 1. The power itself
     (kernels/power.h) adds a few u times |ln(x^sh)| <= ln 10 there. Diffuse and attenuation,
     free of sh, carry a few tens of u. Hence
-        tol_fast(sh) = u (64 + 16 sh):  4e-6 at sh = 1, 3.4e-5 at 32, 9.5e-3 at 10,000,
-    measured (bench/stability_figures.py): 3.5e-6, 2.7e-5 at 32 and 5.1e-3 at 10,000, in
+        tol_fast(sh) = u (64 + 16 sh):  4.8e-6 at sh = 1, 3.4e-5 at 32, 9.5e-3 at 10,000,
+    measured (bench/stability_figures.py): 3.5e-6, 1.9e-5 at 32 and 5.1e-3 at 10,000, in
     line with the float32 emulation quoted by the spec (2.4e-5 at 32, 7e-3 at 10,000).
     """
     return FLOAT32_EPS * (64 + 16 * sh)

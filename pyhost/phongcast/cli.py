@@ -1,5 +1,5 @@
-"""The command line: `phongcast render`, `phongcast devices`. Each command is a thin layer over
-the Python API (render.py): parse, call, report."""
+"""The command line: `phongcast render`, `devices`, `bench`, `info` and `figure`. Each command
+is a thin layer over the Python API (render.py, bench/, figures.py): parse, call, report."""
 
 from __future__ import annotations
 
@@ -96,7 +96,7 @@ def _parser() -> argparse.ArgumentParser:
                "--stats\n          phongcast render scenes/terms.toml -o terms.exr "
                "--lights-from scenes/lights.toml",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("scene", type=Path, help="scene file (TOML)")
+    r.add_argument("scene", type=Path, help="scene file: TOML, or glTF (.gltf, .glb)")
     r.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.exr",
                    help="the EXR to write")
     r.add_argument("--png", type=Path, metavar="OUT.png", help="also write an sRGB preview")
