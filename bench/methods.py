@@ -39,7 +39,9 @@ class _OpenCLMethod:
 
     def __call__(self, work: Workload) -> Layers:
         size = (work.hits.width, work.hits.height)
-        out = self._out.setdefault(size, Layers.empty(*size))
+        if size not in self._out:  # one size at a time: a 4K set of layers is 660 MB
+            self._out = {size: Layers.touched(*size)}
+        out = self._out[size]
         return opencl_shader(None, self.precision).shade(work.hits, work.inputs, out)
 
 
@@ -71,6 +73,7 @@ class MemoryFloor:
     def _for(self, work: Workload):
         n = work.pixels
         if n not in self._buffers:
+            self._buffers.clear()  # one size at a time
             mf = self.cl.mem_flags
             out = np.empty((20, n), np.float32)
             self._buffers[n] = (out, self.cl.Buffer(self.context, mf.WRITE_ONLY

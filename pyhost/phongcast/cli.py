@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from . import __version__
+from .figures import FIGURES, make_figures
 from .film import read_exr_info
 from .opencl import PRECISIONS, OpenCLError
 from .progress import Progress
@@ -37,7 +38,6 @@ from .scene import (
 )
 
 EXIT_BAD_INPUT = 2
-FIGURE_NAMES = ("terms", "lobe", "incidence", "lights")  # figures.FIGURES, unimported
 MAX_EXPOSURE = 64  # stops: 2^64 keeps every float32 pixel finite
 
 
@@ -159,8 +159,8 @@ def _parser() -> argparse.ArgumentParser:
                     "lobe for sh = 1, 2, 64), incidence (diffuse under four incident angles), "
                     "lights (point, spot and directional side by side), or all.",
         epilog="example: phongcast figure all -o docs/figures")
-    f.add_argument("names", nargs="+", choices=[*FIGURE_NAMES, "all"], metavar="NAME",
-                   help=f"one or more of {', '.join(FIGURE_NAMES)}, or all")
+    f.add_argument("names", nargs="+", choices=[*FIGURES, "all"], metavar="NAME",
+                   help=f"one or more of {', '.join(FIGURES)}, or all")
     f.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                    help="the folder for the PNGs (made if missing)")
     f.set_defaults(run=_figure)
@@ -173,8 +173,6 @@ def _figure(args: argparse.Namespace) -> int:
     except ImportError:
         raise SceneError(args.output, "", "figures need matplotlib: pip install "
                                           "'phongcast[bench]'") from None
-    from .figures import make_figures
-
     if args.output.exists() and not args.output.is_dir():
         raise SceneError(args.output, "", "is a file, not a folder for the figures")
     args.output.mkdir(parents=True, exist_ok=True)
