@@ -87,3 +87,12 @@ def test_figures(tmp_path, name):
     path = FIGURES[name](tmp_path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert path.stat().st_size > 10_000  # a picture, not an empty canvas
+
+
+def test_relight_holds_new_lights_to_the_brightness_rule():
+    from phongcast.scene import Light, SceneError
+
+    first = render(SCENES / "terms.toml", SMALL)
+    blinding = (Light(kind="point", position=(0.0, 0.0, 2.0), intensity=1e35),)
+    with pytest.raises(SceneError, match="float32"):
+        relight(first, blinding)

@@ -17,7 +17,14 @@ from .geometry import SceneGeometry, build_geometry
 from .hits import HitBuffer, Tracer, trace_primary
 from .opencl import OpenCLShader
 from .reference import shade_reference
-from .scene import DEFAULT_MEMORY_BUDGET, Light, Scene, SceneError, load_scene
+from .scene import (
+    DEFAULT_MEMORY_BUDGET,
+    Light,
+    Scene,
+    SceneError,
+    check_brightness,
+    load_scene,
+)
 from .shading import Layers, ShadingInputs, shading_inputs
 
 BACKENDS = ("opencl", "numpy")
@@ -157,6 +164,9 @@ def relight(result: RenderResult, lights: tuple[Light, ...],
     (bvh and trace are 0 in its stats)."""
     options = result.options if options is None else options
     start = time.perf_counter()
+    # the scene's brightness rule, with every material the geometry holds (its files' too)
+    check_brightness(result.scene.path, lights, result.scene.ambient,
+                     [(f"materials[{i}]", m) for i, m in enumerate(result.geometry.materials)])
     scene = replace(result.scene, lights=lights)
     inputs = shading_inputs(scene, result.geometry)
     prepared = time.perf_counter()
