@@ -50,21 +50,23 @@ class _Parser(argparse.ArgumentParser):
                                   f"(see '{self.prog} --help')\n")
 
 
-def _side(text: str) -> int:
+def _parsed(text: str, convert: type, what: str):
+    """text as int or float, or the option's one-line error."""
     try:
-        value = int(text)
+        return convert(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+
+
+def _side(text: str) -> int:
+    value = _parsed(text, int, "an integer")
     if not 1 <= value <= MAX_SIDE:
         raise argparse.ArgumentTypeError(f"must be from 1 to {MAX_SIDE}, got {value}")
     return value
 
 
 def _exposure(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of stops, got {text!r}") from None
+    value = _parsed(text, float, "a number of stops")
     if not -MAX_EXPOSURE <= value <= MAX_EXPOSURE:  # NaN fails too
         raise argparse.ArgumentTypeError(f"must be from -{MAX_EXPOSURE} to {MAX_EXPOSURE}, "
                                          f"got {text}")
@@ -72,10 +74,7 @@ def _exposure(text: str) -> float:
 
 
 def _gib(text: str) -> int:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of GiB, got {text!r}") from None
+    value = _parsed(text, float, "a number of GiB")
     if not 0 < value < math.inf:
         raise argparse.ArgumentTypeError(f"must be a finite number greater than 0, got {text}")
     return int(value * 2**30)

@@ -19,7 +19,7 @@ import numpy as np
 
 from .film import atomic_path, preview_rgb8
 from .render import RenderOptions, relight, render
-from .scene import Light, load_scene
+from .scene import Light
 
 SCENES = Path(__file__).parent / "scenes"
 
@@ -97,8 +97,7 @@ def light_types(out: Path) -> Path:
     plt = _plt()
     first = render(SCENES / "figures" / "light-types.toml")
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
-    for ax, light in zip(axes, load_scene(SCENES / "figures" / "light-types.toml").lights,
-                         strict=True):
+    for ax, light in zip(axes, first.scene.lights, strict=True):  # each light alone
         _show(ax, relight(first, (light,)).layers.beauty[..., :3], f"{light.kind} light")
     fig.tight_layout()
     return _save(fig, out / "lecture-lights.png")
