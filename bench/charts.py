@@ -52,19 +52,28 @@ def pareto(points: list[tuple[float, float, str]]) -> list[tuple[float, float, s
 
 
 def error_vs_throughput(doc: dict, out: Path) -> None:
-    rows = [r for r in _rows(doc, "methods", "shade")]
-    floor = _rows(doc, "methods", "floor")
-    # the reference's error against itself is 0: draw it at float64 resolution
-    points = [(r["mpix_s"], max(r["max_rel_error"], 1e-16), r["method"]) for r in rows]
+    """Every method's error against its speed: filled for every layer written, hollow for the
+    beauty alone (the same arithmetic, a fifth of the bytes); a Pareto front and a memory
+    floor for each."""
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for x, y, name in points:
-        ax.scatter(x, y, s=60, color=COLORS.get(name), label=name, zorder=3)
-    front = pareto(points)
-    ax.plot([p[0] for p in front], [p[1] for p in front], "k--", lw=0.8,
-            label="Pareto front", zorder=2)
-    if floor:
-        ax.axvline(floor[0]["mpix_s"], color="grey", ls=":", label="memory floor")
-    r0 = rows[0]
+    for sweep, filled, style in (("methods", True, "--"), ("beauty", False, ":")):
+        rows = _rows(doc, sweep, "shade")
+        if not rows:
+            continue
+        label = "all layers" if filled else "beauty only"
+        # the reference's error against itself is 0: draw it at float64 resolution
+        points = [(r["mpix_s"], max(r["max_rel_error"], 1e-16), r["method"]) for r in rows]
+        for x, y, name in points:
+            color = COLORS.get(name)
+            ax.scatter(x, y, s=60, zorder=3, label=f"{name}, {label}", edgecolors=color,
+                       facecolors=color if filled else "none")
+        front = pareto(points)
+        ax.plot([p[0] for p in front], [p[1] for p in front], "k" + style, lw=0.8,
+                label=f"Pareto front, {label}", zorder=2)
+        floor = _rows(doc, sweep, "floor")
+        if floor:
+            ax.axvline(floor[0]["mpix_s"], color="grey", ls=style, label=f"memory floor, {label}")
+    r0 = _rows(doc, "methods", "shade")[0]
     finish(fig, ax, "throughput (Mpix/s)", "max relative error vs float64 (contract)",
            f"Error against speed, {r0['width']}x{r0['height']}, {r0['light_kinds']}\n"
            f"{_subtitle(doc)}", out / "error_vs_throughput.png")

@@ -35,38 +35,42 @@ class Method:
 @dataclass
 class _OpenCLMethod:
     precision: str
+    layers: tuple[str, ...]
     _out: dict[tuple[int, int], Layers] = field(default_factory=dict)
 
     def __call__(self, work: Workload) -> Layers:
         size = (work.hits.width, work.hits.height)
         if size not in self._out:  # one size at a time: a 4K set of layers is 660 MB
-            self._out = {size: Layers.touched(*size)}
+            self._out = {size: Layers.touched(*size, self.layers)}
         out = self._out[size]
         return opencl_shader(None, self.precision).shade(work.hits, work.inputs, out)
 
 
-def all_methods() -> list[Method]:
-    """The float64 reference first: every other method's error is measured against it."""
-    return [Method("numpy-float64", lambda w: shade_reference(w.hits, w.inputs), False),
-            Method("numpy-float32",
-                   lambda w: shade_reference(w.hits, w.inputs, dtype=np.float32), False),
-            *(Method(f"opencl-{p}", _OpenCLMethod(p), True) for p in PRECISIONS)]
+def all_methods(layers: tuple[str, ...] = Layers.ALL) -> list[Method]:
+    """The float64 reference first: every other method's error is measured against it. Each
+    shades `layers` (the beauty and these)."""
+    return [Method("numpy-float64", lambda w: shade_reference(w.hits, w.inputs, layers=layers),
+                   False),
+            Method("numpy-float32", lambda w: shade_reference(w.hits, w.inputs,
+                                                              dtype=np.float32, layers=layers),
+                   False),
+            *(Method(f"opencl-{p}", _OpenCLMethod(p, layers), True) for p in PRECISIONS)]
 
 
 class MemoryFloor:
-    """kernels/floor.cl: the shading kernel's bytes (the hit buffer in, twenty float planes
-    out) and no arithmetic, 16 pixels a work-item as the fast kernel."""
+    """kernels/floor.cl: the shading kernel's bytes (the hit buffer in, one float plane out
+    per channel of `layers`: twenty for every layer, four for the beauty alone) and no
+    arithmetic, 16 pixels a work-item as the fast kernel."""
 
-    VW = 16
-
-    def __init__(self) -> None:
+    def __init__(self, layers: tuple[str, ...] = Layers.ALL) -> None:
         import pyopencl as cl
 
         self.cl = cl
+        self.planes = sum(Layers.CHANNELS[name] for name in Layers.select(layers))
         shader = opencl_shader(None, "fast")
         self.context, self.queue = shader.context, shader.queue
         program = build_program(shader.device_index, "floor.cl",
-                                tuple(common_options("fast")))
+                                (f"-DPLANES={self.planes}", *common_options("fast")))
         self.kernel = cl.Kernel(program, "copy_floor")
         self._buffers: dict[int, tuple] = {}
 
@@ -75,7 +79,7 @@ class MemoryFloor:
         if n not in self._buffers:
             self._buffers.clear()  # one size at a time
             mf = self.cl.mem_flags
-            out = np.empty((20, n), np.float32)
+            out = np.empty((self.planes, n), np.float32)
             self._buffers[n] = (out, self.cl.Buffer(self.context, mf.WRITE_ONLY
                                                     | mf.USE_HOST_PTR, hostbuf=out))
         return self._buffers[n]

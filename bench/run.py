@@ -94,7 +94,8 @@ def kinds_label(count: int) -> str:
 def row(sweep: str, method: str, stage: str, seconds: float, repeats: int, *,
         work: Workload | None = None, width: int | None = None, height: int | None = None,
         triangles: int | None = None, threads: int | None = None,
-        errors: tuple[float, float] | None = None, floor: float | None = None) -> dict:
+        errors: tuple[float, float] | None = None, floor: float | None = None,
+        layers: str | None = None) -> dict:
     if work is not None:
         width, height = work.hits.width, work.hits.height
         triangles = work.geometry.triangle_count
@@ -106,7 +107,8 @@ def row(sweep: str, method: str, stage: str, seconds: float, repeats: int, *,
     return {"sweep": sweep, "method": method, "stage": stage, "width": width, "height": height,
             "pixels": pixels, "lights": lights,
             "light_kinds": kinds_label(lights) if lights else None, "shininess": shininess,
-            "triangles": triangles, "threads": threads, "repeats": repeats,
+            "triangles": triangles, "threads": threads, "layers": layers,
+            "repeats": repeats,
             "median_s": seconds,
             "mpix_s": pixels / seconds / 1e6 if pixels and seconds > 0 and stage in PER_PIXEL
             else None,
@@ -123,6 +125,9 @@ def errors(layers: Layers, ref: Layers, floor: float) -> tuple[float, float]:
     return contract_error(got, want, floor), rms
 
 
+BEAUTY = ("beauty",)
+
+
 class Bench:
     def __init__(self, plan: Plan, progress: Progress) -> None:
         self.plan, self.progress = plan, progress
@@ -130,13 +135,16 @@ class Bench:
         self.floor = MemoryFloor()
         self.rows: list[dict] = []
 
-    def shading(self, sweep: str, work: Workload, methods: list[Method] | None = None) -> None:
-        """Every method (the float64 reference first) and the floor on one workload."""
+    def shading(self, sweep: str, work: Workload, methods: list[Method] | None = None,
+                floor: MemoryFloor | None = None, layers: str = "all") -> None:
+        """Every method (the float64 reference first) and the floor on one workload; `floor`
+        and `layers` (a label) for methods that write fewer layers than all."""
         methods = methods or self.methods
+        floor = floor or self.floor
         plan = self.plan
-        floor_s = median_seconds(lambda: self.floor(work), plan.repeats)
+        floor_s = median_seconds(lambda: floor(work), plan.repeats)
         self.rows.append(row(sweep, "copy-floor", "floor", floor_s, plan.repeats, work=work,
-                             floor=floor_s))
+                             floor=floor_s, layers=layers))
         ref_runs: list[Layers] = []
         scale = contract_floor(work.inputs)
         for method in methods:
@@ -150,12 +158,17 @@ class Bench:
             if not ref_runs:
                 ref_runs.append(result[0])
             self.rows.append(row(sweep, method.name, "shade", seconds, repeats, work=work,
-                                 errors=errors(result[0], ref_runs[0], scale), floor=floor_s))
+                                 errors=errors(result[0], ref_runs[0], scale), floor=floor_s,
+                                 layers=layers))
             self.progress.step(f"{sweep}: {method.name} {work.hits.width}x{work.hits.height}")
 
     def run(self) -> list[dict]:
         plan = self.plan
-        self.shading("methods", trace(covering_scene(*plan.methods_size)))
+        work = trace(covering_scene(*plan.methods_size))
+        self.shading("methods", work)
+        # the same, written for a render that keeps the beauty alone (--layers beauty)
+        self.shading("beauty", work, all_methods(BEAUTY), MemoryFloor(BEAUTY), "beauty")
+        del work
         for size in plan.sizes:
             self.shading("size", trace(covering_scene(*size)))
         for count in plan.lights:
@@ -252,19 +265,23 @@ def header(plan: Plan, quick: bool, command: str) -> dict:
 
 
 def steps(plan: Plan) -> int:
-    shading = 1 + len(plan.sizes) + len(plan.lights)
+    shading = 2 + len(plan.sizes) + len(plan.lights)
     return shading * 4 + len(plan.shininess) * 3 + len(plan.subdivisions) + 2
 
 
 def summary(rows: list[dict]) -> str:
-    lines = [f"{'method':<16} {'Mpix/s':>9} {'x floor':>8} {'max rel err':>12} {'rms':>10}"]
-    for r in rows:
-        if r["sweep"] == "methods":
+    lines = [f"{'method':<16} {'layers':<7} {'Mpix/s':>9} {'x ref':>7} {'x floor':>8} "
+             f"{'max rel err':>12} {'rms':>10}"]
+    for sweep in ("methods", "beauty"):
+        chosen = [r for r in rows if r["sweep"] == sweep]
+        ref = next((r["median_s"] for r in chosen if r["method"] == "numpy-float64"), None)
+        for r in chosen:
+            speedup = f"{ref / r['median_s']:.1f}" if ref else "-"
             ratio = f"{r['floor_ratio']:.2f}" if r["floor_ratio"] else "-"
             err = f"{r['max_rel_error']:.2e}" if r["max_rel_error"] is not None else "-"
             rms = f"{r['rms_error']:.2e}" if r["rms_error"] is not None else "-"
-            lines.append(f"{r['method']:<16} {r['mpix_s']:>9.2f} {ratio:>8} {err:>12} "
-                         f"{rms:>10}")
+            lines.append(f"{r['method']:<16} {r['layers']:<7} {r['mpix_s']:>9.2f} "
+                         f"{speedup:>7} {ratio:>8} {err:>12} {rms:>10}")
     return "\n".join(lines)
 
 

@@ -4,10 +4,12 @@
      "header": {"created", "command", "quick", "cpu", "cores", "python", "numpy", "pyopencl",
                 "pocl", "llvm", "device", "repeats"},
      "rows": [{"sweep", "method", "stage", "width", "height", "pixels", "lights",
-               "light_kinds", "shininess", "triangles", "threads", "repeats", "median_s",
-               "mpix_s", "max_rel_error", "rms_error", "floor_ratio"}, ...]}
+               "light_kinds", "shininess", "triangles", "threads", "layers", "repeats",
+               "median_s", "mpix_s", "max_rel_error", "rms_error", "floor_ratio"}, ...]}
 
-sweep: methods | size | lights | shininess | mesh | stages | threads; stage: shade | floor |
+sweep: methods | beauty | size | lights | shininess | mesh | stages | threads ("beauty" is
+"methods" again for renders that keep the beauty alone: layers "beauty", its own floor of four
+planes; every other shading row has layers "all"); stage: shade | floor |
 bvh | trace | raygen | load | build | write | render (build: what was left of the OpenCL
 warm-up once tracing ended; render: the sum of the stages). Errors are against the float64
 reference of the same hit buffer: max_rel_error is the contract error of docs/lighting.md on
@@ -18,15 +20,15 @@ Fields that do not apply to a row are null.
 
 from __future__ import annotations
 
-SCHEMA = "phongcast-bench/1"
+SCHEMA = "phongcast-bench/2"
 HEADER = {"created": str, "command": str, "quick": bool, "cpu": str, "cores": int,
           "python": str, "numpy": str, "pyopencl": str, "pocl": str, "llvm": str,
           "device": str, "repeats": int}
 ROW = {"sweep": str, "method": str, "stage": str, "width": int, "height": int, "pixels": int,
        "lights": int, "light_kinds": str, "shininess": float, "triangles": int,
-       "threads": int, "repeats": int, "median_s": float, "mpix_s": float,
+       "threads": int, "layers": str, "repeats": int, "median_s": float, "mpix_s": float,
        "max_rel_error": float, "rms_error": float, "floor_ratio": float}
-SWEEPS = {"methods", "size", "lights", "shininess", "mesh", "stages", "threads"}
+SWEEPS = {"methods", "beauty", "size", "lights", "shininess", "mesh", "stages", "threads"}
 STAGES = {"shade", "floor", "bvh", "trace", "raygen", "load", "build", "write", "render"}
 REQUIRED_IN_ROW = {"sweep", "method", "stage", "repeats", "median_s"}
 

@@ -102,6 +102,7 @@ inline PhongMaterial material_row(__global const real *row) {
     m.m_a = row_vec3(row, M_AMBIENT);
     m.m_e = row_vec3(row, M_EMISSIVE);
     m.sh = (realv)(row[M_SHININESS]);
+    m.cutoff = (realv)(row[M_HIGHLIGHT_CUTOFF]);
     return m;
 }
 
@@ -111,7 +112,7 @@ inline PhongMaterial material_at(__global const real *table, int_lanes id) {
     if (all_lanes_equal(id.v))
         return material_row(table + id.s[0] * MATERIAL_FIELDS);
     vec3_lanes d, sp, a, e;
-    real_lanes sh;
+    real_lanes sh, cutoff;
     for (int k = 0; k < VW; ++k) {
         __global const real *row = table + id.s[k] * MATERIAL_FIELDS;
         set_lane(&d, k, vload3(0, row + M_DIFFUSE));
@@ -119,8 +120,10 @@ inline PhongMaterial material_at(__global const real *table, int_lanes id) {
         set_lane(&a, k, vload3(0, row + M_AMBIENT));
         set_lane(&e, k, vload3(0, row + M_EMISSIVE));
         sh.s[k] = row[M_SHININESS];
+        cutoff.s[k] = row[M_HIGHLIGHT_CUTOFF];
     }
-    PhongMaterial m = {lanes_vec3(d), lanes_vec3(sp), lanes_vec3(a), lanes_vec3(e), sh.v};
+    PhongMaterial m = {lanes_vec3(d), lanes_vec3(sp), lanes_vec3(a), lanes_vec3(e), sh.v,
+                       cutoff.v};
     return m;
 }
 

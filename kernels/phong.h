@@ -9,6 +9,7 @@
 typedef struct {
     vec3 m_d, m_s, m_a, m_e;
     realv sh;
+    realv cutoff;  // r.v at or below it: a highlight too faint to count (accuracy.py)
 } PhongMaterial;
 
 typedef struct {
@@ -27,10 +28,13 @@ inline realv diffuse_factor(realv n_dot_l) {
 }
 
 // max(r.v, 0)^sh where n.l > 0, else 0: no highlight on a face turned away from the light.
-inline realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh) {
+// Where no lane of the block is lit with r.v above the material's cutoff, every lane's x^sh
+// is below what the accuracy contract can see (accuracy.highlight_cutoff), and no power is
+// computed: at sh = 32, most of an image.
+inline realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh, realv cutoff) {
     realv x = at_least(v3_dot(r, view), R(0));
     maskv lit = n_dot_l > R(0);
-    if (!any_lane(lit))  // the whole block faces away: no power to compute
+    if (!any_lane(lit & (x > cutoff)))
         return (realv)(R(0));
     return pick(lit, specular_power(x, sh), (realv)(R(0)));
 }
@@ -44,7 +48,7 @@ inline void add_light(IncidentLight in, Surface s, PhongMaterial m, DirectLight 
                           v3_scale(v3_mul(in.s_d, m.m_d), in.att * diffuse_factor(n_dot_l)));
     acc->specular = v3_add(acc->specular,
                            v3_scale(v3_mul(in.s_s, m.m_s),
-                                    in.att * specular_factor(n_dot_l, r, s.v, m.sh)));
+                                    in.att * specular_factor(n_dot_l, r, s.v, m.sh, m.cutoff)));
 }
 
 #endif

@@ -1,20 +1,23 @@
 // Phong shading of primary hits: one work-item shades a block of VW consecutive pixels.
 //
 // Built for one scene configuration: N_DIRECTIONAL, N_POINT and N_SPOT are compile-time
-// constants (the light loops unroll, a kind the scene lacks compiles to nothing), and
-// PHONG_ACCURATE and VW pick the precision and the vector width (real.h).
+// constants (the light loops unroll, a kind the scene lacks compiles to nothing), WRITE_<LAYER>
+// says which layers besides the beauty the render keeps (the others are not stored: a
+// beauty-only render writes 16 bytes a pixel instead of 80), and PHONG_ACCURATE and VW pick
+// the precision and the vector width (real.h).
 //
 // Inputs: the hit buffer, the mesh (float xyz positions and normals, int4 triangles: three
 // vertex indices and a material index) and the packed material, light and environment tables.
-// Outputs: planar layers of n floats a channel: beauty RGBA, the four terms RGB, depth, normal.
+// Outputs: planar layers of n floats a channel: beauty RGBA, the four terms RGB, depth, normal;
+// a layer that is not written gets a placeholder buffer.
 
 #include "hits.h"
 #include "layers.h"
 #include "lights.h"
 #include "phong.h"
 
-#ifndef N_DIRECTIONAL
-#error "N_DIRECTIONAL, N_POINT and N_SPOT must be defined when the program is built"
+#if !defined(N_DIRECTIONAL) || !defined(WRITE_DEPTH)
+#error "N_DIRECTIONAL, N_POINT, N_SPOT and WRITE_* must be defined when the program is built"
 #endif
 
 inline DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m) {
@@ -71,11 +74,22 @@ __kernel void shade(const int n,  // pixels
     }
     store_vec3(beauty, base, n, color);
     store_plane(plane_at(beauty, 3, n), base, n, pick(hit, (realv)(R(1)), (realv)(R(0))));  // alpha
+#if WRITE_DIFFUSE
     store_vec3(out_diffuse, base, n, diffuse);
+#endif
+#if WRITE_SPECULAR
     store_vec3(out_specular, base, n, specular);
+#endif
+#if WRITE_AMBIENT
     store_vec3(out_ambient, base, n, ambient);
+#endif
+#if WRITE_EMISSIVE
     store_vec3(out_emissive, base, n, emissive);
+#endif
+#if WRITE_NORMAL
     store_vec3(out_normal, base, n, normal);
-    // the hit buffer's t is +inf on a miss already
+#endif
+#if WRITE_DEPTH  // the hit buffer's t is +inf on a miss already
     store_plane(out_depth, base, n, convert_realv(load_floats(hit_t, base, n)));
+#endif
 }

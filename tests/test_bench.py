@@ -31,8 +31,12 @@ def test_json_fits_schema(quick):
 def test_every_method_and_sweep(quick):
     _, doc = quick
     rows = doc["rows"]
-    assert {r["method"] for r in rows if r["sweep"] == "methods"} == METHODS
+    for sweep in ("methods", "beauty"):
+        assert {r["method"] for r in rows if r["sweep"] == sweep} == METHODS, sweep
     assert {r["sweep"] for r in rows} == schema.SWEEPS
+    for r in rows:  # the beauty sweep writes the beauty alone; every other, every layer
+        if r["stage"] in ("shade", "floor") and r["sweep"] != "stages":
+            assert r["layers"] == ("beauty" if r["sweep"] == "beauty" else "all"), r
     for r in rows:
         if r["stage"] == "shade" and r["sweep"] != "stages":
             assert r["max_rel_error"] is not None and r["floor_ratio"] > 0

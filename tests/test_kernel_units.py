@@ -14,6 +14,7 @@ import pytest
 
 from kernel_harness import rounded, run
 from phongcast import reference as ref
+from phongcast.opencl import VECTOR_WIDTH
 
 PRECISIONS = ["fast", "accurate"]
 U = {"fast": 2.0**-24, "accurate": 2.0**-53}
@@ -90,6 +91,40 @@ def test_specular_power(precision):
     assert got[-16] == 1.0 and got[-13] == 1.0  # 0^0 = 1 (powr gives NaN), 1^0 = 1
     assert got[-15] == 0.0 and got[-11] == 1.0  # 0^1 = 0, 1^1e6 = 1 exactly
     np.testing.assert_array_equal(got[-2:], 1.0)  # (1 + ulp)^1e38: 1, not inf
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_specular_factor_and_its_cutoff(precision):
+    """max(r.v, 0)^sh where n.l > 0, for blocks of VW pixels (one work-item). A block where
+    no lit lane has r.v above the cutoff is 0, an error of at most cutoff^sh a lane; a block
+    with one such lane computes every lane: the bound of test_specular_power applies (with
+    its flush to 0 below the smallest normal). Lanes with n.l <= 0 are 0 in every block."""
+    vw, sh, cutoff = VECTOR_WIDTH, 50.0, 0.6
+    x = np.linspace(0.05, 0.55, vw)  # r.v of a block, every lane below the cutoff
+    blocks = {"below": (x, np.ones(vw)), "one above": (np.where(np.arange(vw) == 7, 0.9, x),
+                                                       np.ones(vw)),
+              "above, unlit": (np.full(vw, 0.95), np.where(np.arange(vw) % 2, 0.5, -0.5))}
+    # view = +z; r in the xz plane with r.v = x
+    r_dot_v = rounded(np.concatenate([b[0] for b in blocks.values()]), precision)
+    n_dot_l = rounded(np.concatenate([b[1] for b in blocks.values()]), precision)
+    r = np.column_stack([np.sqrt(1 - r_dot_v**2), np.zeros_like(r_dot_v), r_dot_v])
+    r = rounded(r, precision)
+    view = np.tile([0.0, 0.0, 1.0], (len(r), 1))
+    count = len(r)
+    got = run("specular_factor({0}, {1}, {2}, {3}, {4})", "svvss", "s",
+              [n_dot_l, r, view, np.full(count, sh), np.full(count, cutoff)], precision)
+    want = ref.specular_factor(n_dot_l, r, view, sh)
+    below, above, unlit = (slice(k * vw, (k + 1) * vw) for k in range(3))
+    np.testing.assert_array_equal(got[below], 0.0)
+    assert (np.abs(got[below] - want[below]) <= cutoff**sh).all()
+    assert (want[below] > 0).all()  # the skipped highlights were there
+    smallest = 2.0**-126 if precision == "fast" else 2.0**-1022
+    bound = U[precision] * (6 + 6 * np.abs(np.log(want[above]))) * want[above] + smallest
+    check("specular_factor, one lane above", got[above], want[above], bound)
+    assert got[above][-1] > 0  # a lane below the cutoff (0.55), computed with its block
+    np.testing.assert_array_equal(got[unlit][::2], 0.0)
+    check("specular_factor, unlit lanes", got[unlit][1::2], want[unlit][1::2],
+          U[precision] * 64 * want[unlit][1::2])
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -14,7 +14,7 @@ import pytest
 
 from conftest import trace_scene
 from kernel_harness import rounded, run
-from phongcast.accuracy import contract_error, contract_floor, tolerance
+from phongcast.accuracy import contract_error, contract_floor, highlight_cutoff, tolerance
 from phongcast.geometry import GeometryWarning
 from phongcast.scene import Light
 from phongcast.shading import Layers, light_row
@@ -108,6 +108,26 @@ def test_r_dot_v_exactly_one(scene_file):
         np.testing.assert_allclose(centre(layers.specular), 0.75, rtol=1e-6, err_msg=name)
     one = run("specular_power", "ss", "s", [[1.0, 1.0], [5000.0, 1e6]], "fast")
     np.testing.assert_array_equal(one, 1.0)
+
+
+def test_highlight_below_the_cutoff_everywhere(scene_file):
+    """A purely specular plane (m_d = 0, no ambient) whose r.v stays below the kernel's
+    highlight cutoff over the whole image: the kernel skips every power (kernels/phong.h),
+    while the reference's highlight, up to 0.8^200 = 4e-20, is positive. The beauty is then
+    nothing but that highlight, M falls to the contract's floor, and the contract is
+    absolute: the worst case for the skip (accuracy.highlight_cutoff), and it must hold."""
+    path = scene_file(overhead("diffuse = [0, 0, 0]\nspecular = 1\nshininess = 200", """
+        [[lights]]
+        type = "directional"
+        direction = [1, -0.5, 0]   # r 63 degrees from the normal; the view within 27
+    """))
+    traced = trace_scene(path)
+    cutoff = highlight_cutoff(np.array([200.0]), traced.inputs)[0]
+    layers = shade_all(path)
+    spec = layers["numpy"].specular
+    assert 0 < spec.max() <= cutoff**200, (spec.max(), cutoff**200)
+    for precision in ("fast", "accurate"):
+        np.testing.assert_array_equal(layers[precision].specular, 0, err_msg=precision)
 
 
 @pytest.mark.parametrize("n_dot_l", [1e-7, 0.0, -1e-7])

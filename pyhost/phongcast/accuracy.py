@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .shading import (
+    DISTANCE_FLOOR,
     L_COLOR,
     L_INTENSITY,
     L_SPECULAR,
@@ -25,6 +26,7 @@ FLOAT32_EPS = 2.0**-24  # unit roundoff
 # EXR) cannot hold them. Without this, a reference value of 1e-233 (a valid, if odd, ambient)
 # against its float32 rounding 0 would be an error of 100%.
 FLOAT32_TINY = 2.0**-126
+M_FLOOR = 1e-6  # M is at least this times the largest possible contribution of one light
 
 
 def fast_tolerance(sh: float) -> float:
@@ -61,7 +63,26 @@ def max_shininess(inputs: ShadingInputs) -> float:
 
 def contract_floor(inputs: ShadingInputs) -> float:
     """The floor of M: 1e-6 times the largest possible contribution of one light."""
-    return 1e-6 * one_light_scale(inputs)
+    return M_FLOOR * one_light_scale(inputs)
+
+
+def highlight_cutoff(shininess: np.ndarray, inputs: ShadingInputs) -> np.ndarray:
+    """The r.v at or below which the OpenCL shader may drop a highlight (kernels/phong.h).
+
+    Dropping x^sh <= c costs each light at most c att s_s m_s <= c G S at a pixel, where S is
+    one_light_scale (intensity x colour x reflectance) and G bounds the falloff, att /
+    intensity: 1 for directional lights, 1 / DISTANCE_FLOOR^2 for point and spot lights.
+    The contract's smallest absolute allowance is tol (0.1 M) >= tol_fast(0) 0.1 M_FLOOR S.
+    With L lights, c = half of that over L G keeps the dropped light to half the allowance,
+    whatever the image: x <= c^(1/sh). (sh = 0: x^0 = 1 is never dropped, the cutoff is -1.)
+    At sh = 32 with 4 lights, some point, the cutoff is r.v = 0.22; at sh = 10,000, 0.995.
+    """
+    lights = inputs.lights
+    gain = 1.0 if lights.point + lights.spot == 0 else DISTANCE_FLOOR**-2
+    c = 0.5 * fast_tolerance(0) * 0.1 * M_FLOOR / (max(len(lights.rows), 1) * gain)
+    sh = np.asarray(shininess, dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        return np.where(sh > 0, c ** (1 / np.where(sh > 0, sh, 1)), -1.0)
 
 
 def tolerance(precision: str, inputs: ShadingInputs) -> float:

@@ -36,6 +36,7 @@ from .scene import (
     load_scene,
     printable,
 )
+from .shading import Layers
 
 EXIT_BAD_INPUT = 2
 MAX_EXPOSURE = 64  # stops: 2^64 keeps every float32 pixel finite
@@ -80,6 +81,17 @@ def _gib(text: str) -> int:
     return int(value * 2**30)
 
 
+def _layers(text: str) -> tuple[str, ...]:
+    """--layers: 'all', or a comma-separated list of layer names (the beauty is always kept)."""
+    if text == "all":
+        return Layers.ALL
+    names = tuple(name.strip() for name in text.split(","))
+    try:
+        return Layers.select(names)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="phongcast",
@@ -90,10 +102,11 @@ def _parser() -> argparse.ArgumentParser:
     r = commands.add_parser(
         "render", help="render a scene to an EXR (and a PNG preview)",
         description="Render SCENE to a multi-layer EXR: beauty RGBA, the layers diffuse, "
-                    "specular, ambient, emissive, depth Z and normal N.",
+                    "specular, ambient, emissive, depth Z and normal N (--layers keeps fewer).",
         epilog="examples: phongcast render scenes/lights.toml -o lights.exr --png lights.png "
                "--stats\n          phongcast render scenes/terms.toml -o terms.exr "
-               "--lights-from scenes/lights.toml",
+               "--lights-from scenes/lights.toml\n          phongcast render "
+               "scenes/default.toml -o beauty.exr --layers beauty",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("scene", type=Path, help="scene file: TOML, or glTF (.gltf, .glb)")
     r.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.exr",
@@ -110,6 +123,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--exposure", type=_exposure, default=0.0, metavar="EV",
                    help=f"PNG preview exposure in stops, from -{MAX_EXPOSURE} to {MAX_EXPOSURE} "
                         "(default 0)")
+    r.add_argument("--layers", type=_layers, default=Layers.ALL, metavar="NAMES",
+                   help="the layers to shade and write besides the beauty: all (default), or "
+                        f"a comma-separated list of {', '.join(Layers.ALL[1:])}; 'beauty' "
+                        "alone writes the beauty only, a fifth of the bytes")
     r.add_argument("--memory-budget", type=_gib, default=DEFAULT_MEMORY_BUDGET, metavar="GIB",
                    help=f"refuse renders needing more (default {DEFAULT_MEMORY_BUDGET // 2**30})")
     r.add_argument("--stats", action="store_true",
@@ -207,7 +224,7 @@ def _render(args: argparse.Namespace) -> int:
     lights = [load_lights(f, scene) for f, _, _ in relit]  # every input checked before tracing
     options = RenderOptions(width=args.width, height=args.height, backend=args.backend,
                             precision=args.precision, device=args.device,
-                            memory_budget=args.memory_budget)
+                            memory_budget=args.memory_budget, layers=args.layers)
     if args.backend == "opencl":
         opencl_shader(args.device, args.precision)  # a bad --device fails before any tracing
     stages = 6 + 2 * len(relit)  # the five stages of render and its write; each relight, write

@@ -118,14 +118,17 @@ def _reason(err: OSError) -> str:
 
 
 def exr_channels(layers: Layers) -> dict[str, np.ndarray]:
-    """The EXR channels: beauty as R, G, B, A; each term as a layer `name.R/G/B`; depth `Z`;
-    the shading normal as `N.X/Y/Z`."""
+    """The EXR channels of the layers there are: beauty as R, G, B, A; each term as a layer
+    `name.R/G/B`; depth `Z`; the shading normal as `N.X/Y/Z`."""
     planes = layers.planes
     channels = {c: planes["beauty"][i] for i, c in enumerate("RGBA")}
     for term in Layers.TERMS:
-        channels |= {f"{term}.{c}": planes[term][i] for i, c in enumerate("RGB")}
-    channels["Z"] = planes["depth"][0]
-    channels |= {f"N.{c}": planes["normal"][i] for i, c in enumerate("XYZ")}
+        if term in planes:
+            channels |= {f"{term}.{c}": planes[term][i] for i, c in enumerate("RGB")}
+    if "depth" in planes:
+        channels["Z"] = planes["depth"][0]
+    if "normal" in planes:
+        channels |= {f"N.{c}": planes["normal"][i] for i, c in enumerate("XYZ")}
     # planes are contiguous float32 already: this copies nothing for the OpenCL layers
     return {name: np.ascontiguousarray(a, dtype=np.float32) for name, a in channels.items()}
 

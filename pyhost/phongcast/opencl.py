@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .accuracy import highlight_cutoff
 from .hits import HitBuffer
-from .shading import Layers, ShadingInputs, layout_defines
+from .shading import M_HIGHLIGHT_CUTOFF, M_SHININESS, Layers, ShadingInputs, layout_defines
 
 KERNEL_DIR = Path(__file__).parent / "kernels"
 PRECISIONS = ("fast", "accurate")
@@ -27,7 +28,6 @@ VECTOR_WIDTH = 16
 # Work-items per work-group, set explicitly: left to PoCL, large images got work-groups whose
 # private data overflowed a thread's stack in the float64 kernel (a segmentation fault).
 WORK_GROUP = 16
-OUTPUTS = ("beauty", "diffuse", "specular", "ambient", "emissive", "depth", "normal")
 
 
 class OpenCLError(RuntimeError):
@@ -112,16 +112,20 @@ def _device_name(device) -> str:
 
 @dataclass(frozen=True)
 class KernelConfig:
-    """What a shading program is compiled for: model no more than the scene holds."""
+    """What a shading program is compiled for: model no more than the scene holds (the
+    light counts by kind) and write no more than the render keeps (the layers)."""
 
     directional: int
     point: int
     spot: int
     precision: str
+    layers: tuple[str, ...] = Layers.ALL
 
     def options(self) -> list[str]:
+        writes = [f"-DWRITE_{name.upper()}={int(name in self.layers)}"
+                  for name in Layers.ALL if name != "beauty"]
         return [f"-DN_DIRECTIONAL={self.directional}", f"-DN_POINT={self.point}",
-                f"-DN_SPOT={self.spot}", *common_options(self.precision)]
+                f"-DN_SPOT={self.spot}", *writes, *common_options(self.precision)]
 
 
 def common_options(precision: str) -> list[str]:
@@ -173,8 +177,11 @@ def _check_hits(hits: HitBuffer) -> None:
 
 
 def _check_layers(layers: Layers, hits: HitBuffer) -> None:
-    for name, channels in Layers.CHANNELS.items():
-        a = layers.planes[name]
+    if layers.names != Layers.select(layers.names):
+        raise ValueError(f"out must hold the beauty and layers in Layers.ALL's order, got "
+                         f"{layers.names}")
+    for name in layers.names:
+        channels, a = Layers.CHANNELS[name], layers.planes[name]
         if (a.dtype != np.float32 or a.shape != (channels, hits.height, hits.width)
                 or not a.flags.c_contiguous):
             raise ValueError(f"out.planes[{name!r}] must be contiguous float32 "
@@ -195,6 +202,8 @@ class OpenCLShader:
         self._inputs: ShadingInputs | None = None
         self._geometry = None
         self._kernels: dict[KernelConfig, object] = {}
+        # the argument of each output layer a kernel is built not to write
+        self._unused = self._wrap(np.zeros(4, np.float32), writable=True)
         # One launch at a time: a kernel's arguments are set, then it is enqueued, and the
         # render's warm-up thread shares this shader with the caller's.
         self._lock = threading.Lock()
@@ -229,60 +238,70 @@ class OpenCLShader:
             self._mesh_buffers = {name: self._wrap(a) for name, a in self._mesh.items()}
             self._geometry = g
         environment = np.concatenate([inputs.ambient, inputs.background])
+        materials = inputs.materials.copy()
+        materials[:, M_HIGHLIGHT_CUTOFF] = highlight_cutoff(materials[:, M_SHININESS], inputs)
         with np.errstate(over="ignore"):  # a huge 1/range becomes inf in float32: w = 0
             self._tables = {name: np.ascontiguousarray(a, dtype=self.real) for name, a in (
-                ("materials", inputs.materials), ("lights", inputs.lights.rows),
+                ("materials", materials), ("lights", inputs.lights.rows),
                 ("environment", environment))}
         self._table_buffers = {name: self._wrap(a) for name, a in self._tables.items()}
+        self._inputs = inputs
+
+    def _kernel_for(self, inputs: ShadingInputs, layers: tuple[str, ...]):
         lights = inputs.lights
-        config = KernelConfig(lights.directional, lights.point, lights.spot, self.precision)
+        config = KernelConfig(lights.directional, lights.point, lights.spot, self.precision,
+                              layers)
         if config not in self._kernels:
             program = build_program(self.device_index, "shade.cl", tuple(config.options()))
             self._kernels[config] = _cl().Kernel(program, "shade")
-        self._kernel = self._kernels[config]
-        self._inputs = inputs  # last: a failed build leaves nothing half-bound
+        return self._kernels[config]
 
-    def prepare(self, inputs: ShadingInputs, pixels: int = 1) -> None:
+    def prepare(self, inputs: ShadingInputs, pixels: int = 1,
+                layers: tuple[str, ...] = Layers.ALL) -> None:
         """Build the program for `inputs` and launch it once, over the grid of an image of
         `pixels` but on a single pixel's hit buffer (the work-items past it return at once).
         PoCL compiles a kernel's work-group function at its first launch, specialized for the
         grid's size class (a small grid's would not serve a large one: 0.2 to 0.8 s again,
         measured), so a render that calls this ahead, on another thread while it traces,
         does not wait for either."""
-        self.shade(HitBuffer.empty(1, 1), inputs, grid_pixels=pixels)
+        self.shade(HitBuffer.empty(1, 1), inputs, grid_pixels=pixels, layers=layers)
 
     def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None,
-              grid_pixels: int | None = None) -> Layers:
-        """Shade every pixel of `hits`; `out` (float32 layers of the same size) is reused.
+              grid_pixels: int | None = None, layers: tuple[str, ...] = Layers.ALL) -> Layers:
+        """Shade every pixel of `hits` into `layers` (the beauty is always written); `out`,
+        float32 layers of the same size, is reused, and its own layers are the ones written.
         grid_pixels: launch as for an image of that many pixels (see prepare)."""
         with self._lock:
-            return self._shade(hits, inputs, out, grid_pixels)
+            return self._shade(hits, inputs, out, grid_pixels, layers)
 
     def _shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None,
-               grid_pixels: int | None) -> Layers:
+               grid_pixels: int | None, names: tuple[str, ...]) -> Layers:
         cl = _cl()
         _check_hits(hits)
+        if out is None:
+            out = Layers.touched(hits.width, hits.height, names)
+        _check_layers(out, hits)
         self._bind(inputs)
-        layers = out if out is not None else Layers.touched(hits.width, hits.height)
-        _check_layers(layers, hits)
+        kernel = self._kernel_for(inputs, out.names)
         ins = [self._wrap(a) for a in (hits.t, hits.prim, hits.u, hits.v)]
-        outs = [self._wrap(layers.planes[name], writable=True) for name in OUTPUTS]
+        written = {name: self._wrap(planes, writable=True) for name, planes in out.planes.items()}
+        outs = [written.get(name, self._unused) for name in Layers.ALL]
         mesh, tables = self._mesh_buffers, self._table_buffers
         blocks = -(-(grid_pixels or hits.pixels) // VECTOR_WIDTH)  # a work-item a block
         groups = -(-blocks // WORK_GROUP)  # the kernel skips the blocks past the image
         try:
-            self._kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,),
-                         np.int32(hits.pixels), *ins, mesh["positions"], mesh["normals"],
-                         mesh["triangles"], tables["materials"], tables["lights"],
-                         tables["environment"], *outs)
+            kernel(self.queue, (groups * WORK_GROUP,), (WORK_GROUP,),
+                   np.int32(hits.pixels), *ins, mesh["positions"], mesh["normals"],
+                   mesh["triangles"], tables["materials"], tables["lights"],
+                   tables["environment"], *outs)
             # Mapping hands the results back to the host: with USE_HOST_PTR on a CPU device
             # it is the host array itself, no copy.
-            for buf, name in zip(outs, OUTPUTS, strict=True):
+            for name, buf in written.items():
                 mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0,
-                                                  layers.planes[name].shape, np.float32)
+                                                  out.planes[name].shape, np.float32)
                 mapped.base.release()
             self.queue.finish()
         except cl.Error as err:
             raise OpenCLError(f"shading failed on {self.device_name}: {err}; "
                               f"{NUMPY_HINT}") from None
-        return layers
+        return out

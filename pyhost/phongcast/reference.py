@@ -109,28 +109,29 @@ def incident_light(row: np.ndarray, kind: str, p: np.ndarray):
 
 
 def shade_reference(hits: HitBuffer, inputs: ShadingInputs, *, gate_specular: bool = True,
-                    dtype: type = np.float64) -> Layers:
-    """Shade every pixel. `gate_specular=False` is the lecture's literal formula (highlights on
-    faces turned away from the light), kept to show that failure; `dtype=np.float32` is the
-    single-precision NumPy variant the benchmarks chart."""
-    layers = Layers.empty(hits.width, hits.height, dtype)
-    flat = {name: layers.flat(name) for name in Layers.CHANNELS}
+                    dtype: type = np.float64, layers: tuple[str, ...] = Layers.ALL) -> Layers:
+    """Shade every pixel into `layers` (the beauty always). `gate_specular=False` is the
+    lecture's literal formula (highlights on faces turned away from the light), kept to show
+    that failure; `dtype=np.float32` is the single-precision NumPy variant the benchmarks
+    chart."""
+    out = Layers.empty(hits.width, hits.height, dtype, layers)
+    flat = {name: out.flat(name) for name in out.names}
     for planes in flat.values():
         planes[:] = 0
     flat["beauty"][:3] = inputs.background[:, None]
-    flat["depth"][:] = np.inf
+    if "depth" in flat:
+        flat["depth"][:] = np.inf
 
     pixels = np.flatnonzero(hits.prim >= 0)
     for start in range(0, len(pixels), CHUNK):
         idx = pixels[start:start + CHUNK]
         terms, n = _shade_hits(hits, inputs, idx, gate_specular, dtype)
-        for name, value in terms.items():
-            flat[name][:, idx] = value.T
+        per_pixel = {**terms, "normal": n, "depth": hits.t[idx, None]}
+        for name in out.names[1:]:
+            flat[name][:, idx] = per_pixel[name].T
         flat["beauty"][:3, idx] = sum(terms.values()).T
         flat["beauty"][3, idx] = 1
-        flat["normal"][:, idx] = n.T
-        flat["depth"][0, idx] = hits.t[idx]
-    return layers
+    return out
 
 
 def _shade_hits(hits: HitBuffer, inputs: ShadingInputs, idx: np.ndarray, gate: bool,

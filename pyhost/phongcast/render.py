@@ -38,6 +38,10 @@ class RenderOptions:
     precision: str = "fast"  # opencl only: fast | accurate (lighting.md)
     device: int | None = None  # OpenCL device index; None: the first CPU device
     memory_budget: int = DEFAULT_MEMORY_BUDGET
+    layers: tuple[str, ...] = Layers.ALL  # what is kept and written: the beauty, and these
+
+    def __post_init__(self) -> None:  # the beauty added, Layers.ALL's order, names checked
+        object.__setattr__(self, "layers", Layers.select(self.layers))
 
 
 @dataclass
@@ -73,11 +77,11 @@ def shade(hits: HitBuffer, inputs: ShadingInputs, options: RenderOptions = Rende
     """Shade a hit buffer with the chosen backend; returns the layers and the device name.
     out: float32 layers for the OpenCL shader to write into (the reference makes its own)."""
     if options.backend == "numpy":
-        return shade_reference(hits, inputs), "numpy float64 reference"
+        return shade_reference(hits, inputs, layers=options.layers), "numpy float64 reference"
     if options.backend != "opencl":
         raise ValueError(f"backend must be one of {BACKENDS}, got {options.backend!r}")
     shader = opencl_shader(options.device, options.precision)
-    return shader.shade(hits, inputs, out), shader.device_name
+    return shader.shade(hits, inputs, out, layers=options.layers), shader.device_name
 
 
 class _Warmup:
@@ -101,8 +105,9 @@ class _Warmup:
              height: int) -> None:
         start = time.perf_counter()
         try:
-            opencl_shader(options.device, options.precision).prepare(inputs, width * height)
-            self.layers = Layers.touched(width, height)
+            shader = opencl_shader(options.device, options.precision)
+            shader.prepare(inputs, width * height, options.layers)
+            self.layers = Layers.touched(width, height, options.layers)
         except BaseException as err:  # re-raised on the caller's thread by join()
             self.error = err
         self.seconds = time.perf_counter() - start

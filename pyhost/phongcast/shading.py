@@ -21,9 +21,11 @@ LIGHT_FIELDS = 16
 L_POSITION, L_DIRECTION, L_COLOR, L_SPECULAR = 0, 3, 6, 9  # xyz or RGB each
 L_INTENSITY, L_INV_RANGE, L_COS_OUTER, L_INV_CONE_WIDTH = 12, 13, 14, 15
 
-# One row per material.
+# One row per material. M_HIGHLIGHT_CUTOFF is the OpenCL shader's own (opencl.py): the
+# reference leaves it 0.
 MATERIAL_FIELDS = 16
 M_DIFFUSE, M_SPECULAR, M_AMBIENT, M_EMISSIVE, M_SHININESS = 0, 3, 6, 9, 12
+M_HIGHLIGHT_CUTOFF = 13
 
 DISTANCE_FLOOR = 1e-4  # d = max(|L|, 1e-4): no division by zero at a point light
 CONE_WIDTH_FLOOR = 1e-4  # max(cos(inner) - cos(outer), 1e-4): inner = outer stays finite
@@ -35,7 +37,7 @@ def layout_defines() -> list[str]:
     names = ("LIGHT_FIELDS", "L_POSITION", "L_DIRECTION", "L_COLOR", "L_SPECULAR",
              "L_INTENSITY", "L_INV_RANGE", "L_COS_OUTER", "L_INV_CONE_WIDTH", "MATERIAL_FIELDS",
              "M_DIFFUSE", "M_SPECULAR", "M_AMBIENT", "M_EMISSIVE", "M_SHININESS",
-             "DISTANCE_FLOOR")
+             "M_HIGHLIGHT_CUTOFF", "DISTANCE_FLOOR")
     return [f"-D{name}={globals()[name]!r}" for name in names]
 
 
@@ -112,16 +114,22 @@ class _PixelView:
         self.name = name
 
     def __get__(self, layers: Layers, owner: type) -> np.ndarray:
+        if self.name not in layers.planes:
+            raise AttributeError(f"these layers have no {self.name!r} (rendered with "
+                                 f"layers={layers.names})")
         planes = layers.planes[self.name]
         return planes[0] if self.name == "depth" else np.moveaxis(planes, 0, -1)
 
 
 @dataclass
 class Layers:
-    """A shaded image: the beauty and its four terms, depth and normal.
+    """A shaded image: the beauty and, unless fewer were asked for, its four terms, depth and
+    normal.
 
     beauty = emissive + ambient + diffuse + specular where a ray hit, the background (alpha 0)
     where it missed. depth is the ray distance (+inf on a miss), normal the shading normal.
+    The beauty is always there; the other layers only when asked for (`names`): a render
+    that needs the beauty alone writes a fifth of the bytes.
 
     Each layer is stored planar, `planes[name]` of shape (C, H, W): one contiguous plane per
     channel, as the kernel writes it and as the EXR stores it. The attributes `beauty`,
@@ -133,6 +141,7 @@ class Layers:
     CHANNELS: ClassVar[dict[str, int]] = {"beauty": 4, "diffuse": 3, "specular": 3,
                                           "ambient": 3, "emissive": 3, "depth": 1, "normal": 3}
     TERMS: ClassVar[tuple[str, ...]] = ("diffuse", "specular", "ambient", "emissive")
+    ALL: ClassVar[tuple[str, ...]] = tuple(CHANNELS)
 
     beauty = _PixelView()
     diffuse = _PixelView()
@@ -142,18 +151,36 @@ class Layers:
     depth = _PixelView()
     normal = _PixelView()
 
-    @classmethod
-    def empty(cls, width: int, height: int, dtype: type = np.float32) -> Layers:
-        return cls({name: np.empty((c, height, width), dtype)
-                    for name, c in cls.CHANNELS.items()})
+    @staticmethod
+    def select(names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+        """The layers to make for `names`: the beauty and the named ones, in CHANNELS order."""
+        unknown = sorted(set(names) - set(Layers.CHANNELS))
+        if unknown:
+            raise ValueError(f"unknown layer {unknown[0]!r}; the layers are "
+                             f"{', '.join(Layers.CHANNELS)}")
+        return tuple(name for name in Layers.CHANNELS if name == "beauty" or name in names)
 
     @classmethod
-    def touched(cls, width: int, height: int) -> Layers:
+    def empty(cls, width: int, height: int, dtype: type = np.float32,
+              names: tuple[str, ...] = ALL) -> Layers:
+        return cls({name: np.empty((cls.CHANNELS[name], height, width), dtype)
+                    for name in cls.select(names)})
+
+    @classmethod
+    def touched(cls, width: int, height: int, names: tuple[str, ...] = ALL) -> Layers:
         """float32 layers whose pages are written here, on one thread: faulted in later by
         the OpenCL kernel's threads, the same pages took 5x as long (1 s instead of 0.2 for
         a 3840x2160 image, measured on PoCL)."""
-        return cls({name: np.full((c, height, width), 0.0, np.float32)
-                    for name, c in cls.CHANNELS.items()})
+        return cls({name: np.full((cls.CHANNELS[name], height, width), 0.0, np.float32)
+                    for name in cls.select(names)})
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.planes)
+
+    @property
+    def floats_per_pixel(self) -> int:
+        return sum(len(planes) for planes in self.planes.values())
 
     def flat(self, name: str) -> np.ndarray:
         """The planes of one layer as (C, H*W), a view."""
