@@ -12,9 +12,9 @@
 #endif
 
 // VW floats from `base`, whole-vector loads but for the image's last, partial block.
-inline floatv load_floats(__global const float *a, int base, int n) {
+PC_INLINE floatv load_floats(__global const float *a, int base, int n) {
     if (base + VW <= n)
-        return vloadw(0, a + base);
+        return LOAD_LANES(floatv, a + base);
     float_lanes x;
     for (int k = 0; k < VW; ++k)
         x.s[k] = base + k < n ? a[base + k] : 0.0f;
@@ -22,9 +22,9 @@ inline floatv load_floats(__global const float *a, int base, int n) {
 }
 
 // The triangle index of each lane; lanes past the image's end are misses (-1).
-inline intv load_prims(__global const int *a, int base, int n) {
+PC_INLINE intv load_prims(__global const int *a, int base, int n) {
     if (base + VW <= n)
-        return vloadw(0, a + base);
+        return LOAD_LANES(intv, a + base);
     int_lanes x;
     for (int k = 0; k < VW; ++k)
         x.s[k] = base + k < n ? a[base + k] : -1;
@@ -35,42 +35,43 @@ typedef struct {
     real_lanes x, y, z;
 } vec3_lanes;
 
-inline void set_lane(vec3_lanes *a, int k, real3 value) {
-    a->x.s[k] = value.x;
-    a->y.s[k] = value.y;
-    a->z.s[k] = value.z;
-}
+// xyz of `row`, from any address space; scalar loads (vload3 is a call on PoCL, real.h)
+#define SET_LANE(a, k, row)          \
+    do {                             \
+        (a).x.s[k] = (row)[0];       \
+        (a).y.s[k] = (row)[1];       \
+        (a).z.s[k] = (row)[2];       \
+    } while (0)
 
-inline vec3 lanes_vec3(vec3_lanes a) {
+PC_INLINE vec3 lanes_vec3(vec3_lanes a) {
     return v3(a.x.v, a.y.v, a.z.v);
 }
 
 // The three corners' positions and normals of each lane's triangle, and its material. A block
 // inside one large triangle (a floor, a wall: the common case) reads them once; misses read
 // triangle 0.
-inline void gather_triangles(__global const float *positions, __global const float *normals,
+PC_INLINE void gather_triangles(__global const float *positions, __global const float *normals,
                              __global const int4 *triangles, int_lanes prim, vec3 *p, vec3 *nv,
                              int_lanes *material) {
     if (all_lanes_equal(prim.v)) {
-        int4 f = triangles[max(prim.s[0], 0)];
+        int4 f = triangles[prim.s[0] > 0 ? prim.s[0] : 0];
         material->v = (intv)(f.w);
         int corner[3] = {f.x, f.y, f.z};
         for (int c = 0; c < 3; ++c) {
-            real3 a = convert_real3(vload3(corner[c], positions));
-            real3 b = convert_real3(vload3(corner[c], normals));
-            p[c] = v3_uniform(a.x, a.y, a.z);
-            nv[c] = v3_uniform(b.x, b.y, b.z);
+            __global const float *a = positions + 3 * corner[c], *b = normals + 3 * corner[c];
+            p[c] = v3_uniform(a[0], a[1], a[2]);
+            nv[c] = v3_uniform(b[0], b[1], b[2]);
         }
         return;
     }
     vec3_lanes pl[3], nl[3];
     for (int k = 0; k < VW; ++k) {
-        int4 f = triangles[max(prim.s[k], 0)];
+        int4 f = triangles[prim.s[k] > 0 ? prim.s[k] : 0];
         material->s[k] = f.w;
         int corner[3] = {f.x, f.y, f.z};
         for (int c = 0; c < 3; ++c) {
-            set_lane(&pl[c], k, convert_real3(vload3(corner[c], positions)));
-            set_lane(&nl[c], k, convert_real3(vload3(corner[c], normals)));
+            SET_LANE(pl[c], k, positions + 3 * corner[c]);
+            SET_LANE(nl[c], k, normals + 3 * corner[c]);
         }
     }
     for (int c = 0; c < 3; ++c) {
@@ -81,7 +82,7 @@ inline void gather_triangles(__global const float *positions, __global const flo
 
 // Position, normal and view vector at each lane's hit; the material index of each lane's
 // triangle into `material`.
-inline Surface surface_at(__global const float *positions, __global const float *normals,
+PC_INLINE Surface surface_at(__global const float *positions, __global const float *normals,
                           __global const int4 *triangles, int_lanes prim, realv u, realv v,
                           int_lanes *material) {
     vec3 p[3], nv[3];
@@ -95,7 +96,7 @@ inline Surface surface_at(__global const float *positions, __global const float 
     return s;
 }
 
-inline PhongMaterial material_row(__global const real *row) {
+PC_INLINE PhongMaterial material_row(__global const real *row) {
     PhongMaterial m;
     m.m_d = row_vec3(row, M_DIFFUSE);
     m.m_s = row_vec3(row, M_SPECULAR);
@@ -108,17 +109,17 @@ inline PhongMaterial material_row(__global const real *row) {
 
 // The material of each lane. A block inside one object, the common case, has one material:
 // it is read once.
-inline PhongMaterial material_at(__global const real *table, int_lanes id) {
+PC_INLINE PhongMaterial material_at(__global const real *table, int_lanes id) {
     if (all_lanes_equal(id.v))
         return material_row(table + id.s[0] * MATERIAL_FIELDS);
     vec3_lanes d, sp, a, e;
     real_lanes sh, cutoff;
     for (int k = 0; k < VW; ++k) {
         __global const real *row = table + id.s[k] * MATERIAL_FIELDS;
-        set_lane(&d, k, vload3(0, row + M_DIFFUSE));
-        set_lane(&sp, k, vload3(0, row + M_SPECULAR));
-        set_lane(&a, k, vload3(0, row + M_AMBIENT));
-        set_lane(&e, k, vload3(0, row + M_EMISSIVE));
+        SET_LANE(d, k, row + M_DIFFUSE);
+        SET_LANE(sp, k, row + M_SPECULAR);
+        SET_LANE(a, k, row + M_AMBIENT);
+        SET_LANE(e, k, row + M_EMISSIVE);
         sh.s[k] = row[M_SHININESS];
         cutoff.s[k] = row[M_HIGHLIGHT_CUTOFF];
     }

@@ -6,10 +6,10 @@
 
 #include "vec3.h"
 
-inline void store_plane(__global float *plane, int base, int n, realv value) {
+PC_INLINE void store_plane(__global float *plane, int base, int n, realv value) {
     floatv x = convert_floatv(value);
     if (base + VW <= n) {
-        vstorew(x, 0, plane + base);
+        STORE_LANES(floatv, plane + base, x);
         return;
     }
     float_lanes lanes = {x};
@@ -19,12 +19,12 @@ inline void store_plane(__global float *plane, int base, int n, realv value) {
 
 // The start of plane c of n floats: in size_t, since c n passes 2^31 for images above 536
 // million pixels (32768 x 32768 is allowed).
-inline __global float *plane_at(__global float *planes, int c, int n) {
+PC_INLINE __global float *plane_at(__global float *planes, int c, int n) {
     return planes + (size_t)c * (size_t)n;
 }
 
 // Three planes of n floats from `planes`: R, G, B (or X, Y, Z).
-inline void store_vec3(__global float *planes, int base, int n, vec3 value) {
+PC_INLINE void store_vec3(__global float *planes, int base, int n, vec3 value) {
     store_plane(planes, base, n, value.x);
     store_plane(plane_at(planes, 1, n), base, n, value.y);
     store_plane(plane_at(planes, 2, n), base, n, value.z);

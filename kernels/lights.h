@@ -20,7 +20,7 @@ typedef struct {
 
 // w(d) = clamp(1 - (d/range)^4, 0, 1)^2: smooth, 0 from the range on; 1 without a range
 // (the host stores inv_range = 0).
-inline realv distance_window(realv d, real inv_range) {
+PC_INLINE realv distance_window(realv d, real inv_range) {
     realv x = d * inv_range;
     realv x2 = x * x;
     realv w = at_least(R(1) - x2 * x2, R(0));  // x >= 0, so 1 - x^4 <= 1
@@ -28,41 +28,41 @@ inline realv distance_window(realv d, real inv_range) {
 }
 
 // 1 / d^2, d already floored at DISTANCE_FLOOR.
-inline realv inverse_square(realv d) {
+PC_INLINE realv inverse_square(realv d) {
     return R(1) / (d * d);
 }
 
 // clamp((cd - cos(outer)) / max(cos(inner) - cos(outer), 1e-4), 0, 1)^2; the host stores the
 // reciprocal of the floored width.
-inline realv spot_cone(realv cd, real cos_outer, real inv_width) {
+PC_INLINE realv spot_cone(realv cd, real cos_outer, real inv_width) {
     realv c = at_most(at_least((cd - cos_outer) * inv_width, R(0)), R(1));
     return c * c;
 }
 
-inline IncidentLight light_colors(__constant const real *row) {
+PC_INLINE IncidentLight light_colors(__constant const real *row) {
     IncidentLight in;
     in.s_d = row_vec3(row, L_COLOR);
     in.s_s = row_vec3(row, L_SPECULAR);
     return in;
 }
 
-inline IncidentLight directional_light(__constant const real *row) {
+PC_INLINE IncidentLight directional_light(__constant const real *row) {
     IncidentLight in = light_colors(row);
     in.l = v3_neg(row_vec3(row, L_DIRECTION));  // the host stores the unit travel direction
     in.att = (realv)(row[L_INTENSITY]);
     return in;
 }
 
-inline IncidentLight point_light(__constant const real *row, vec3 p) {
+PC_INLINE IncidentLight point_light(__constant const real *row, vec3 p) {
     IncidentLight in = light_colors(row);
     vec3 to_light = v3_sub(row_vec3(row, L_POSITION), p);
-    realv d = at_least(sqrt(v3_dot(to_light, to_light)), R(DISTANCE_FLOOR));
+    realv d = at_least(sqrt_lanes(v3_dot(to_light, to_light)), R(DISTANCE_FLOOR));
     in.l = v3_scale(to_light, R(1) / d);
     in.att = row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d);
     return in;
 }
 
-inline IncidentLight spot_light(__constant const real *row, vec3 p) {
+PC_INLINE IncidentLight spot_light(__constant const real *row, vec3 p) {
     IncidentLight in = point_light(row, p);
     realv cd = v3_dot(row_vec3(row, L_DIRECTION), v3_neg(in.l));
     in.att *= spot_cone(cd, row[L_COS_OUTER], row[L_INV_CONE_WIDTH]);

@@ -18,12 +18,12 @@ typedef struct {
 } DirectLight;
 
 // r = 2 n (n.l) - l
-inline vec3 reflect_light(vec3 n, vec3 l, realv n_dot_l) {
+PC_INLINE vec3 reflect_light(vec3 n, vec3 l, realv n_dot_l) {
     return v3_sub(v3_scale(n, R(2) * n_dot_l), l);
 }
 
 // max(n.l, 0)
-inline realv diffuse_factor(realv n_dot_l) {
+PC_INLINE realv diffuse_factor(realv n_dot_l) {
     return at_least(n_dot_l, R(0));
 }
 
@@ -31,7 +31,7 @@ inline realv diffuse_factor(realv n_dot_l) {
 // Where no lane of the block is lit with r.v above the material's cutoff, every lane's x^sh
 // is below what the accuracy contract can see (accuracy.highlight_cutoff), and no power is
 // computed: at sh = 32, most of an image.
-inline realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh, realv cutoff) {
+PC_INLINE realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh, realv cutoff) {
     realv x = at_least(v3_dot(r, view), R(0));
     maskv lit = n_dot_l > R(0);
     if (!any_lane(lit & (x > cutoff)))
@@ -39,7 +39,7 @@ inline realv specular_factor(realv n_dot_l, vec3 r, vec3 view, realv sh, realv c
     return pick(lit, specular_power(x, sh), (realv)(R(0)));
 }
 
-inline void add_light(IncidentLight in, Surface s, PhongMaterial m, DirectLight *acc) {
+PC_INLINE void add_light(IncidentLight in, Surface s, PhongMaterial m, DirectLight *acc) {
     if (!any_lane(in.att > R(0)))  // outside the range or the cone everywhere in the block
         return;
     realv n_dot_l = v3_dot(s.n, in.l);

@@ -47,7 +47,7 @@ typedef PC_CAT(int, VW) bitsv;
 #define SUBNORMAL_SHIFT 64  // 2^64 lifts every subnormal into the normal range
 
 // log2 x for x > 0 (subnormals included).
-inline realv log2_positive(realv x) {
+PC_INLINE realv log2_positive(realv x) {
     maskv tiny = x < MIN_NORMAL;
     x = pick(tiny, x * R(18446744073709551616.0), x);  // x 2^64
     bitsv bits = as_bitsv(x);
@@ -66,7 +66,7 @@ inline realv log2_positive(realv x) {
 }
 
 // 2^y for y <= 0, and 0 below 2^EXP2_MIN, where a highlight is below any output's resolution.
-inline realv exp2_nonpositive(realv y) {
+PC_INLINE realv exp2_nonpositive(realv y) {
     realv yc = at_least(y, EXP2_MIN);
     // round(yc) by adding 1.5 x 2^(mantissa bits): the sum's last bits are the integer, in
     // round-to-nearest (convert_*_rte is an out-of-line call, 7 times the cost). Exact for
@@ -87,7 +87,7 @@ inline realv exp2_nonpositive(realv y) {
     return pick(y < EXP2_MIN, (realv)(R(0)), p * two_i);
 }
 
-inline realv specular_power(realv x, realv sh) {
+PC_INLINE realv specular_power(realv x, realv sh) {
     maskv positive = x > R(0);
     // masked lanes take log2(1) = 0; r.v rounded above 1 is clamped to 1
     realv lx = log2_positive(pick(positive, at_most(x, R(1)), (realv)(R(1))));

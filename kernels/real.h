@@ -30,15 +30,24 @@ typedef PC_CAT(PC_REAL, VW) realv;
 typedef PC_CAT(PC_MASK, VW) maskv;  // lanes all ones (true) or zero (false)
 typedef PC_CAT(int, VW) intv;
 typedef PC_CAT(float, VW) floatv;
-typedef PC_CAT(PC_REAL, 3) real3;  // one pixel's xyz or RGB
 #define convert_realv PC_CAT(convert_, PC_CAT(PC_REAL, VW))
 #define convert_floatv PC_CAT(convert_float, VW)
-#define convert_real3 PC_CAT(convert_, PC_CAT(PC_REAL, 3))
 #define convert_maskv PC_CAT(convert_, PC_CAT(PC_MASK, VW))
-#define vloadw PC_CAT(vload, VW)
-#define vstorew PC_CAT(vstore, VW)
 
 #define R(x) ((real)(x))  // a literal in the shading precision
+
+// What PoCL's CPU device (3.0, LLVM 14) leaves as out-of-line calls, seen in the kernels'
+// disassembly, is avoided where it was hot: a call per helper moved every vec3 through the
+// stack.
+//  - Every helper is inlined, not only the small ones LLVM picks.
+#define PC_INLINE inline __attribute__((always_inline))
+//  - Lane vectors are loaded and stored through pointers to these element-aligned types, not
+//    by vload16 and vstore16 (calls): one unaligned vector move each.
+typedef realv __attribute__((aligned(sizeof(real)))) realv_unaligned;
+typedef floatv __attribute__((aligned(4))) floatv_unaligned;
+typedef intv __attribute__((aligned(4))) intv_unaligned;
+#define LOAD_LANES(type, p) (*(__global const PC_CAT(type, _unaligned) *)(p))
+#define STORE_LANES(type, p, value) (*(__global PC_CAT(type, _unaligned) *)(p) = (value))
 
 // Lane access for gathers: OpenCL vectors cannot be indexed by a variable.
 typedef union { realv v; real s[VW]; } real_lanes;
@@ -61,13 +70,13 @@ typedef union { floatv v; float s[VW]; } float_lanes;
 #error "VW must be 8 or 16"
 #endif
 
-inline bool any_lane(maskv m) {
+PC_INLINE bool any_lane(maskv m) {
     PC_REDUCE(PC_MASK, |, m)
     PC_CAT(PC_MASK, 2) h2 = h4.lo | h4.hi;
     return (h2.x | h2.y) != 0;
 }
 
-inline bool all_lanes_equal(intv x) {  // every lane equal to lane 0
+PC_INLINE bool all_lanes_equal(intv x) {  // every lane equal to lane 0
     intv same = x == (intv)(x.s0);
     PC_REDUCE(int, &, same)
     int2 h2 = h4.lo & h4.hi;
@@ -75,16 +84,32 @@ inline bool all_lanes_equal(intv x) {  // every lane equal to lane 0
 }
 
 // c ? a : b, lane by lane.
-inline realv pick(maskv c, realv a, realv b) {
+PC_INLINE realv pick(maskv c, realv a, realv b) {
     return c ? a : b;
 }
 
+//  - sqrt and rsqrt on vectors are calls too. On double lanes the scalar built-in lane by
+//    lane, merged into vector square roots by LLVM, is faster (31 ms against 37 for a 1080p
+//    beauty, measured); on float lanes it is slower (21 against 13 ms): the call stays.
+#if PHONG_ACCURATE
+PC_INLINE realv sqrt_lanes(realv x) {
+    real_lanes a = {x};
+    for (int k = 0; k < VW; ++k)
+        a.s[k] = __builtin_sqrt(a.s[k]);
+    return a.v;
+}
+#define rsqrt_lanes(x) (R(1) / sqrt_lanes(x))
+#else
+#define sqrt_lanes sqrt
+#define rsqrt_lanes rsqrt
+#endif
+
 // max(x, lo) and min(x, hi) against a scalar bound; a NaN lane gives the bound.
-inline realv at_least(realv x, real lo) {
+PC_INLINE realv at_least(realv x, real lo) {
     return x > lo ? x : (realv)(lo);
 }
 
-inline realv at_most(realv x, real hi) {
+PC_INLINE realv at_most(realv x, real hi) {
     return x < hi ? x : (realv)(hi);
 }
 

@@ -20,7 +20,7 @@
 #error "N_DIRECTIONAL, N_POINT, N_SPOT and WRITE_* must be defined when the program is built"
 #endif
 
-inline DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m) {
+PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m) {
     DirectLight acc = {v3_uniform(R(0), R(0), R(0)), v3_uniform(R(0), R(0), R(0))};
     __constant const real *point = lights + N_DIRECTIONAL * LIGHT_FIELDS;
     __constant const real *spot = point + N_POINT * LIGHT_FIELDS;

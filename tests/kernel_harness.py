@@ -27,9 +27,9 @@ REAL = {"fast": np.float32, "accurate": np.float64}
 def _load(kind: str, index: int, plane: int) -> tuple[str, int]:
     """The C expression of argument `index`, and how many planes it uses."""
     if kind == "s":
-        return f"vloadw(0, in + {plane} * n + base)", 1
+        return f"LOAD_LANES(realv, in + {plane} * n + base)", 1
     if kind == "v":
-        xyz = ", ".join(f"vloadw(0, in + {plane + c} * n + base)" for c in range(3))
+        xyz = ", ".join(f"LOAD_LANES(realv, in + {plane + c} * n + base)" for c in range(3))
         return f"v3({xyz})", 3
     if kind == "u":
         return f"uniform[{index}]", 0
@@ -46,10 +46,11 @@ def kernel_source(function: str, args: str, result: str, header: str) -> str:
         plane += used
     call = function.format(*loads) if "(" in function else f"{function}({', '.join(loads)})"
     if result == "s":
-        store = f"realv r = {call};\n    vstorew(r, 0, out + base);"
+        store = f"realv r = {call};\n    STORE_LANES(realv, out + base, r);"
     else:
-        store = (f"vec3 r = {call};\n    vstorew(r.x, 0, out + base);\n"
-                 "    vstorew(r.y, 0, out + n + base);\n    vstorew(r.z, 0, out + 2 * n + base);")
+        store = (f"vec3 r = {call};\n    STORE_LANES(realv, out + base, r.x);\n"
+                 "    STORE_LANES(realv, out + n + base, r.y);\n"
+                 "    STORE_LANES(realv, out + 2 * n + base, r.z);")
     return f"""
 #include "{header}"
 __kernel void run(const int n, __global const real *in, __constant real *uniform,
