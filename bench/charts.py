@@ -104,18 +104,27 @@ def mesh_times(doc: dict, out: Path) -> None:
 
 
 def stages(doc: dict, out: Path) -> None:
+    """One bar per scene of the stages sweep, its stages stacked in order."""
     rows = [r for r in _rows(doc, "stages") if r["stage"] != "render"]
-    fig, ax = plt.subplots(figsize=(6.5, 3.4))
-    left = 0.0
-    for i, r in enumerate(rows):
-        ax.barh([0], [r["median_s"]], left=left, color=f"C{i}",
-                label=f"{r['stage']} {r['median_s'] * 1000:.0f} ms")
-        left += r["median_s"]
-    ax.set_yticks([])
-    ax.set_xlabel("seconds (median)")
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    order = list(dict.fromkeys(r["stage"] for r in rows))
+    for y, scene in enumerate(scenes):
+        left = 0.0
+        for r in (r for r in rows if r["scene"] == scene):
+            i = order.index(r["stage"])
+            ax.barh([y], [r["median_s"]], left=left, color=f"C{i}",
+                    label=r["stage"] if y == 0 else None)
+            ax.text(left + r["median_s"] / 2, y, f"{r['median_s'] * 1000:.0f}", ha="center",
+                    va="center", fontsize=7)
+            left += r["median_s"]
+    ax.set_yticks(range(len(scenes)),
+                  [f"{s}\n{next(r['triangles'] for r in rows if r['scene'] == s):,} triangles"
+                   for s in scenes], fontsize=8)
+    ax.set_xlabel("seconds (median; bar labels in ms)")
     ax.set_title(f"A whole render, {rows[0]['width']}x{rows[0]['height']}, by stage\n"
                  f"{_subtitle(doc)}", fontsize=9)
-    ax.legend(fontsize=8, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.3))
+    ax.legend(fontsize=8, ncol=6, loc="upper center", bbox_to_anchor=(0.5, -0.25))
     fig.tight_layout()
     fig.savefig(out / "stages.png", dpi=100)
     plt.close(fig)

@@ -28,7 +28,8 @@ from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
 from phongcast.hits import Tracer, trace_primary
 from phongcast.progress import Progress
-from phongcast.render import opencl_shader, render, write_outputs
+from phongcast.render import RenderResult, opencl_shader, render, write_outputs
+from phongcast.scene import Scene, load_scene
 from phongcast.shading import Layers
 
 from . import schema
@@ -37,6 +38,7 @@ from .workloads import KIND_CYCLE, Workload, covering_scene, trace
 
 Size = tuple[int, int]
 PER_PIXEL = {"shade", "floor", "trace", "raygen"}  # stages whose time scales with the pixels
+SHIPPED_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "lights.toml"
 
 
 @dataclass(frozen=True)
@@ -95,10 +97,11 @@ def row(sweep: str, method: str, stage: str, seconds: float, repeats: int, *,
         work: Workload | None = None, width: int | None = None, height: int | None = None,
         triangles: int | None = None, threads: int | None = None,
         errors: tuple[float, float] | None = None, floor: float | None = None,
-        layers: str | None = None) -> dict:
+        layers: str | None = None, scene: str | None = None) -> dict:
     if work is not None:
         width, height = work.hits.width, work.hits.height
         triangles = work.geometry.triangle_count
+        scene = work.scene.path.name
     pixels = width * height if width and height else None
     lights = len(work.scene.lights) if work is not None else None
     shininess = None
@@ -107,7 +110,7 @@ def row(sweep: str, method: str, stage: str, seconds: float, repeats: int, *,
     return {"sweep": sweep, "method": method, "stage": stage, "width": width, "height": height,
             "pixels": pixels, "lights": lights,
             "light_kinds": kinds_label(lights) if lights else None, "shininess": shininess,
-            "triangles": triangles, "threads": threads, "layers": layers,
+            "scene": scene, "triangles": triangles, "threads": threads, "layers": layers,
             "repeats": repeats,
             "median_s": seconds,
             "mpix_s": pixels / seconds / 1e6 if pixels and seconds > 0 and stage in PER_PIXEL
@@ -220,26 +223,32 @@ class Bench:
         self.progress.step("threads")
 
     def stages(self) -> None:
-        """A whole render, stage by stage, as `phongcast render --stats` reports it."""
+        """A whole render, stage by stage, as `phongcast render --stats` reports it: of the
+        benchmark's scene (its 81,920-triangle sphere is built in code and its BVH is large
+        for the image) and of the shipped scenes/lights.toml, at the same size."""
         plan = self.plan
-        scene = covering_scene(*plan.stages_size)
-        with tempfile.TemporaryDirectory() as tmp:
-            def once() -> dict[str, float]:
-                result = render(scene)
-                write_outputs(result, Path(tmp) / "bench.exr", Path(tmp) / "bench.png")
-                return result.seconds
+        shipped = load_scene(SHIPPED_SCENE).with_size(*plan.stages_size)
+        for scene in (covering_scene(*plan.stages_size), shipped):
+            with tempfile.TemporaryDirectory() as tmp:
+                def once(scene: Scene = scene, tmp: str = tmp) -> RenderResult:
+                    result = render(scene)
+                    write_outputs(result, Path(tmp) / "bench.exr", Path(tmp) / "bench.png")
+                    return result
 
-            once()  # warm-up: program build, caches
-            runs = [once() for _ in range(plan.repeats)]
-        stages = ("load", "bvh", "trace", "build", "shade", "write")  # in order, no overlap
-        for stage in stages:
-            seconds = statistics.median(r[stage] for r in runs)
-            self.rows.append(row("stages", "opencl-fast", stage, seconds, plan.repeats,
-                                 width=scene.width, height=scene.height))
-        total = statistics.median(sum(r[s] for s in stages) for r in runs)
-        self.rows.append(row("stages", "opencl-fast", "render", total, plan.repeats,
-                             width=scene.width, height=scene.height))
-        self.progress.step("stages")
+                once()  # warm-up: program build, caches
+                results = [once() for _ in range(plan.repeats)]
+            runs = [r.seconds for r in results]
+            common = {"width": scene.width, "height": scene.height, "scene": scene.path.name,
+                      "triangles": results[0].geometry.triangle_count}
+            stages = ("load", "bvh", "trace", "build", "shade", "write")  # in order
+            for stage in stages:
+                seconds = statistics.median(r[stage] for r in runs)
+                self.rows.append(row("stages", "opencl-fast", stage, seconds, plan.repeats,
+                                     **common))
+            total = statistics.median(sum(r[s] for s in stages) for r in runs)
+            self.rows.append(row("stages", "opencl-fast", "render", total, plan.repeats,
+                                 **common))
+            self.progress.step(f"stages: {scene.path.name}")
 
 
 def header(plan: Plan, quick: bool, command: str) -> dict:
@@ -266,7 +275,7 @@ def header(plan: Plan, quick: bool, command: str) -> dict:
 
 def steps(plan: Plan) -> int:
     shading = 2 + len(plan.sizes) + len(plan.lights)
-    return shading * 4 + len(plan.shininess) * 3 + len(plan.subdivisions) + 2
+    return shading * 4 + len(plan.shininess) * 3 + len(plan.subdivisions) + 3
 
 
 def summary(rows: list[dict]) -> str:

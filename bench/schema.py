@@ -4,7 +4,7 @@
      "header": {"created", "command", "quick", "cpu", "cores", "python", "numpy", "pyopencl",
                 "pocl", "llvm", "device", "repeats"},
      "rows": [{"sweep", "method", "stage", "width", "height", "pixels", "lights",
-               "light_kinds", "shininess", "triangles", "threads", "layers", "repeats",
+               "light_kinds", "shininess", "scene", "triangles", "threads", "layers", "repeats",
                "median_s", "mpix_s", "max_rel_error", "rms_error", "floor_ratio"}, ...]}
 
 sweep: methods | beauty | size | lights | shininess | mesh | stages | threads ("beauty" is
@@ -25,7 +25,7 @@ HEADER = {"created": str, "command": str, "quick": bool, "cpu": str, "cores": in
           "python": str, "numpy": str, "pyopencl": str, "pocl": str, "llvm": str,
           "device": str, "repeats": int}
 ROW = {"sweep": str, "method": str, "stage": str, "width": int, "height": int, "pixels": int,
-       "lights": int, "light_kinds": str, "shininess": float, "triangles": int,
+       "lights": int, "light_kinds": str, "shininess": float, "scene": str, "triangles": int,
        "threads": int, "layers": str, "repeats": int, "median_s": float, "mpix_s": float,
        "max_rel_error": float, "rms_error": float, "floor_ratio": float}
 SWEEPS = {"methods", "beauty", "size", "lights", "shininess", "mesh", "stages", "threads"}
