@@ -178,10 +178,6 @@ class Layers:
     def names(self) -> tuple[str, ...]:
         return tuple(self.planes)
 
-    @property
-    def floats_per_pixel(self) -> int:
-        return sum(len(planes) for planes in self.planes.values())
-
     def flat(self, name: str) -> np.ndarray:
         """The planes of one layer as (C, H*W), a view."""
         planes = self.planes[name]
