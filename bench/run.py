@@ -26,7 +26,7 @@ import numpy as np
 from phongcast.accuracy import contract_error, contract_floor
 from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
-from phongcast.hits import Tracer, trace_primary
+from phongcast.hits import BAND_ROWS, HitBuffer, Tracer, trace_primary
 from phongcast.progress import Progress
 from phongcast.render import RenderResult, opencl_shader, render, write_outputs
 from phongcast.scene import Scene, load_scene
@@ -37,7 +37,7 @@ from .methods import MemoryFloor, Method, all_methods
 from .workloads import KIND_CYCLE, Workload, covering_scene, trace
 
 Size = tuple[int, int]
-PER_PIXEL = {"shade", "floor", "trace", "raygen"}  # stages whose time scales with the pixels
+PER_PIXEL = {"shade", "floor", "trace", "raygen", "pack"}  # stages whose time goes with pixels
 SHIPPED_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "lights.toml"
 
 
@@ -204,7 +204,9 @@ class Bench:
         self.progress.step(f"mesh: {count} triangles")
 
     def threads(self) -> None:
-        """Tracing on one thread and on every core, and ray generation on its own."""
+        """Tracing on one thread and on every core, and on one thread the two parts of it
+        that are not Embree's: ray generation, and packing Embree's results into the hit
+        buffer (an Embree result of one band, packed into every band)."""
         plan = self.plan
         scene = covering_scene(*plan.methods_size)
         geometry = build_geometry(scene)
@@ -220,6 +222,17 @@ class Bench:
         raygen = median_seconds(lambda: frame.directions(0, frame.height), plan.repeats)
         self.rows.append(row("threads", "numpy", "raygen", raygen, plan.repeats, threads=1,
                              **common))
+        band = BAND_ROWS * frame.width
+        dirs = frame.directions(0, BAND_ROWS)
+        result = tracer.embree.run(np.zeros_like(dirs), dirs, output=1)
+        hits = HitBuffer.empty(frame.width, frame.height)
+
+        def pack() -> None:
+            for start in range(0, hits.pixels, band):
+                hits.fill(start, {k: a[: hits.pixels - start] for k, a in result.items()})
+
+        self.rows.append(row("threads", "numpy", "pack", median_seconds(pack, plan.repeats),
+                             plan.repeats, threads=1, **common))
         self.progress.step("threads")
 
     def stages(self) -> None:

@@ -9,9 +9,10 @@
 
 sweep: methods | beauty | size | lights | shininess | mesh | stages | threads ("beauty" is
 "methods" again for renders that keep the beauty alone: layers "beauty", its own floor of four
-planes; every other shading row has layers "all"); stage: shade | floor |
-bvh | trace | raygen | load | build | write | render (build: what was left of the OpenCL
-warm-up once tracing ended; render: the sum of the stages). Errors are against the float64
+planes; every other shading row has layers "all"); stage: shade | floor | bvh | trace |
+raygen | pack | load | build | write | render (pack: Embree's results copied into the hit
+buffer; build: what was left of the OpenCL warm-up once tracing ended; render: the sum of the
+stages). Errors are against the float64
 reference of the same hit buffer: max_rel_error is the contract error of docs/lighting.md on
 the beauty, rms_error the root mean square difference over its largest value M. floor_ratio is
 median_s / the memory floor's median_s at the same size (null where no floor was measured).
@@ -29,7 +30,7 @@ ROW = {"sweep": str, "method": str, "stage": str, "width": int, "height": int, "
        "threads": int, "layers": str, "repeats": int, "median_s": float, "mpix_s": float,
        "max_rel_error": float, "rms_error": float, "floor_ratio": float}
 SWEEPS = {"methods", "beauty", "size", "lights", "shininess", "mesh", "stages", "threads"}
-STAGES = {"shade", "floor", "bvh", "trace", "raygen", "load", "build", "write", "render"}
+STAGES = {"shade", "floor", "bvh", "trace", "raygen", "pack", "load", "build", "write", "render"}
 REQUIRED_IN_ROW = {"sweep", "method", "stage", "repeats", "median_s"}
 
 

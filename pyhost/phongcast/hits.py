@@ -41,6 +41,16 @@ class HitBuffer:
     def pixels(self) -> int:
         return self.width * self.height
 
+    def fill(self, start: int, embree_out: dict[str, np.ndarray]) -> None:
+        """Pack the result of one Embree query for the pixels from `start` on (the pixel
+        order of `frame.directions`)."""
+        span = slice(start, start + len(embree_out["primID"]))
+        self.prim[span] = embree_out["primID"]
+        hit = embree_out["primID"] >= 0
+        self.t[span] = np.where(hit, embree_out["tfar"], np.inf)
+        self.u[span] = embree_out["u"]
+        self.v[span] = embree_out["v"]
+
 
 class Tracer:
     """The scene's BVH, built once; `trace_primary` may then be called for any camera."""
@@ -56,8 +66,11 @@ class Tracer:
             self.embree.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))
 
 
+BAND_ROWS = 32  # rows a thread traces at a time
+
+
 def trace_primary(tracer: Tracer, frame: CameraFrame, threads: int | None = None,
-                  band_rows: int = 32) -> HitBuffer:
+                  band_rows: int = BAND_ROWS) -> HitBuffer:
     """One ray per pixel centre, from the eye at the origin.
 
     The image is cut into bands of rows that the threads take in turn: embreex releases the GIL
@@ -70,15 +83,8 @@ def trace_primary(tracer: Tracer, frame: CameraFrame, threads: int | None = None
     origins = np.zeros((band_rows * width, 3), np.float32)  # shared, read-only
 
     def trace_band(row0: int) -> None:
-        row1 = min(row0 + band_rows, frame.height)
-        dirs = frame.directions(row0, row1)
-        out = tracer.embree.run(origins[: len(dirs)], dirs, output=1)
-        span = slice(row0 * width, row1 * width)
-        hits.prim[span] = out["primID"]
-        hit = out["primID"] >= 0
-        hits.t[span] = np.where(hit, out["tfar"], np.inf)
-        hits.u[span] = out["u"]
-        hits.v[span] = out["v"]
+        dirs = frame.directions(row0, min(row0 + band_rows, frame.height))
+        hits.fill(row0 * width, tracer.embree.run(origins[: len(dirs)], dirs, output=1))
 
     with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
         list(pool.map(trace_band, range(0, frame.height, band_rows)))
