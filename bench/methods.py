@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from phongcast.buffers import aligned_full
 from phongcast.opencl import (
     PRECISIONS,
     VECTOR_WIDTH,
@@ -79,7 +80,7 @@ class MemoryFloor:
         if n not in self._buffers:
             self._buffers.clear()  # one size at a time
             mf = self.cl.mem_flags
-            out = np.empty((self.planes, n), np.float32)
+            out = aligned_full((self.planes, n), 0.0, np.float32)
             self._buffers[n] = (out, self.cl.Buffer(self.context, mf.WRITE_ONLY
                                                     | mf.USE_HOST_PTR, hostbuf=out))
         return self._buffers[n]

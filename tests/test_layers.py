@@ -11,6 +11,8 @@ import pytest
 
 from conftest import PHONGCAST, SCENES, trace_scene
 from phongcast.accuracy import contract_error, contract_floor, tolerance
+from phongcast.buffers import ALIGNMENT
+from phongcast.hits import HitBuffer
 from phongcast.reference import shade_reference
 from phongcast.render import RenderOptions, opencl_shader, render, write_outputs
 from phongcast.shading import Layers
@@ -88,3 +90,16 @@ def test_cli_unknown_layer_is_one_line_exit_2(tmp_path):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "--layers" in lines[0] and "albedo" in lines[0], done.stderr
     assert "Traceback" not in done.stderr and not out.exists()
+
+
+def test_kernel_buffers_are_aligned():
+    """Every array the kernel reads or writes in place starts on a 128-byte boundary (so
+    that no 16-lane access straddles two cache lines) and holds its fill value."""
+    hits = HitBuffer.empty(37, 11)
+    layers = Layers.touched(37, 11, ("beauty", "depth"))
+    for name, a in [*((f"hits.{k}", getattr(hits, k)) for k in ("t", "prim", "u", "v")),
+                    *layers.planes.items()]:
+        assert a.ctypes.data % ALIGNMENT == 0, name
+        assert a.flags.c_contiguous and a.flags.writeable, name
+    assert np.isposinf(hits.t).all() and (hits.prim == -1).all() and (hits.u == 0).all()
+    assert layers.planes["beauty"].shape == (4, 11, 37) and (layers.planes["beauty"] == 0).all()

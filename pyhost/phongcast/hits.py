@@ -10,6 +10,7 @@ import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
+from .buffers import aligned_full
 from .camera import CameraFrame
 from .geometry import SceneGeometry
 
@@ -34,8 +35,9 @@ class HitBuffer:
     @classmethod
     def empty(cls, width: int, height: int) -> HitBuffer:
         n = width * height
-        return cls(width, height, np.full(n, np.inf, np.float32), np.full(n, -1, np.int32),
-                   np.zeros(n, np.float32), np.zeros(n, np.float32))
+        return cls(width, height, aligned_full(n, np.inf, np.float32),
+                   aligned_full(n, -1, np.int32), aligned_full(n, 0.0, np.float32),
+                   aligned_full(n, 0.0, np.float32))
 
     @property
     def pixels(self) -> int:

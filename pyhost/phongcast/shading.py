@@ -13,6 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .buffers import aligned_full
 from .geometry import SceneGeometry
 from .scene import Light, Material, Scene
 
@@ -168,10 +169,10 @@ class Layers:
 
     @classmethod
     def touched(cls, width: int, height: int, names: tuple[str, ...] = ALL) -> Layers:
-        """float32 layers whose pages are written here, on one thread: faulted in later by
-        the OpenCL kernel's threads, the same pages took 5x as long (1 s instead of 0.2 for
-        a 3840x2160 image, measured on PoCL)."""
-        return cls({name: np.full((cls.CHANNELS[name], height, width), 0.0, np.float32)
+        """float32 layers for the OpenCL kernel to write: aligned (buffers.py), and their
+        pages written here, on one thread: faulted in later by the kernel's threads, the same
+        pages took 5x as long (1 s instead of 0.2 for a 3840x2160 image, measured on PoCL)."""
+        return cls({name: aligned_full((cls.CHANNELS[name], height, width), 0.0, np.float32)
                     for name in cls.select(names)})
 
     @property
