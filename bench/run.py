@@ -13,6 +13,7 @@ import os
 import platform
 import re
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -28,8 +29,7 @@ from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
 from phongcast.hits import BAND_ROWS, HitBuffer, Tracer, trace_primary
 from phongcast.progress import Progress
-from phongcast.render import RenderResult, opencl_shader, render, write_outputs
-from phongcast.scene import Scene, load_scene
+from phongcast.render import opencl_shader
 from phongcast.shading import Layers
 
 from . import schema
@@ -38,7 +38,9 @@ from .workloads import KIND_CYCLE, Workload, covering_scene, trace
 
 Size = tuple[int, int]
 PER_PIXEL = {"shade", "floor", "trace", "raygen", "pack"}  # stages whose time goes with pixels
-SHIPPED_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "lights.toml"
+SCENES = Path(__file__).resolve().parent.parent / "scenes"  # the shipped scenes
+STAGE_SCENES = ("lights.toml", "default.toml")
+PHONGCAST = Path(sys.executable).parent / "phongcast"  # the CLI installed beside this Python
 
 
 @dataclass(frozen=True)
@@ -58,7 +60,7 @@ class Plan:
     stages_size: Size
 
 
-FULL = Plan(repeats=7, numpy_repeats=3, methods_size=(1920, 1080),
+FULL = Plan(repeats=11, numpy_repeats=3, methods_size=(1920, 1080),
             sizes=((320, 240), (640, 480), (1280, 720), (1920, 1080), (3840, 2160)),
             lights=(1, 4, 16, 64), lights_size=(640, 480),
             shininess=(1, 10, 100, 1000, 10000), shininess_size=(640, 480),
@@ -236,23 +238,20 @@ class Bench:
         self.progress.step("threads")
 
     def stages(self) -> None:
-        """A whole render, stage by stage, as `phongcast render --stats` reports it: of the
-        benchmark's scene (its 81,920-triangle sphere is built in code and its BVH is large
-        for the image) and of the shipped scenes/lights.toml, at the same size."""
+        """A whole render, stage by stage, as `phongcast render --stats` reports it, each in
+        a fresh process as a user runs it (the OpenCL program comes from PoCL's cache, every
+        buffer is new memory), of the shipped scenes at one size. One untimed run first
+        fills PoCL's cache."""
         plan = self.plan
-        shipped = load_scene(SHIPPED_SCENE).with_size(*plan.stages_size)
-        for scene in (covering_scene(*plan.stages_size), shipped):
+        for name in STAGE_SCENES:
             with tempfile.TemporaryDirectory() as tmp:
-                def once(scene: Scene = scene, tmp: str = tmp) -> RenderResult:
-                    result = render(scene)
-                    write_outputs(result, Path(tmp) / "bench.exr", Path(tmp) / "bench.png")
-                    return result
-
-                once()  # warm-up: program build, caches
-                results = [once() for _ in range(plan.repeats)]
-            runs = [r.seconds for r in results]
-            common = {"width": scene.width, "height": scene.height, "scene": scene.path.name,
-                      "triangles": results[0].geometry.triangle_count}
+                command = [str(PHONGCAST), "render", str(SCENES / name), "-o",
+                           str(Path(tmp) / "out.exr"), "--png", str(Path(tmp) / "out.png"),
+                           "--width", str(plan.stages_size[0]), "--height",
+                           str(plan.stages_size[1]), "--stats", "--quiet"]
+                runs = [_stats(command) for _ in range(plan.repeats + 1)][1:]
+            common = {"width": plan.stages_size[0], "height": plan.stages_size[1],
+                      "scene": name, "triangles": runs[0]["triangles"]}
             stages = ("load", "bvh", "trace", "build", "shade", "write")  # in order
             for stage in stages:
                 seconds = statistics.median(r[stage] for r in runs)
@@ -261,7 +260,15 @@ class Bench:
             total = statistics.median(sum(r[s] for s in stages) for r in runs)
             self.rows.append(row("stages", "opencl-fast", "render", total, plan.repeats,
                                  **common))
-            self.progress.step(f"stages: {scene.path.name}")
+            self.progress.step(f"stages: {name}")
+
+
+def _stats(command: list[str]) -> dict:
+    """The --stats line of one `phongcast render` process."""
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed: {done.stderr.strip()}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def header(plan: Plan, quick: bool, command: str) -> dict:

@@ -43,7 +43,7 @@ def test_every_method_and_sweep(quick):
             assert r["mpix_s"] > 0 and r["repeats"] >= 1
     ref = [r for r in rows if r["method"] == "numpy-float64"]
     assert all(r["max_rel_error"] == 0 for r in ref)  # the reference against itself
-    for scene in ("bench.toml", "lights.toml"):  # built in code, and shipped
+    for scene in ("lights.toml", "default.toml"):  # each rendered by the CLI
         stages = {r["stage"] for r in rows if r["sweep"] == "stages" and r["scene"] == scene}
         assert stages == {"load", "bvh", "trace", "build", "shade", "write", "render"}, scene
 
