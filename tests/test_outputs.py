@@ -167,6 +167,18 @@ def cli_setup(folder, name: str) -> list[str]:
     if name == "o-is-directory":
         (folder / "dir.exr").mkdir()
         return ["-o", str(folder / "dir.exr")]
+    if name in ("png-is-mtl", "png-is-texture"):  # files the OBJ names, not the scene
+        mesh.write_text("mtllib tri.mtl\n" + TRIANGLE)
+        (folder / "tri.mtl").write_text("newmtl m\nKd 1 0 0\nmap_Kd -s 1 1 1 wood.png\n")
+        (folder / "wood.png").write_bytes(b"a texture")
+        target = "tri.mtl" if name == "png-is-mtl" else "wood.png"
+        return ["-o", str(folder / "out.exr"), "--png", str(folder / target)]
+    if name == "o-is-gltf-buffer":
+        (folder / "tri.gltf").write_text('{"asset": {"version": "2.0"}, "buffers": '
+                                         '[{"uri": "tri%20data.bin", "byteLength": 36}]}')
+        (folder / "tri data.bin").write_bytes(bytes(36))
+        scene.write_text(SCENE.replace("tri.obj", "tri.gltf"))
+        return ["-o", str(folder / "tri data.bin")]
     raise AssertionError(name)
 
 
@@ -179,6 +191,9 @@ REFUSED = [
     ("no-folder", "out.exr: cannot be written: no folder"),
     ("folder-is-file", "out.exr: cannot be written: {folder}/plain is a file, not a folder"),
     ("o-is-directory", "dir.exr: is a directory"),
+    ("png-is-mtl", "tri.mtl: is an input of this render"),
+    ("png-is-texture", "wood.png: is an input of this render"),
+    ("o-is-gltf-buffer", "tri data.bin: is an input of this render"),
 ]
 
 
@@ -231,3 +246,26 @@ def test_write_failure_cli_is_one_line(folder, capsys, monkeypatch):
     assert err == f"phongcast: error: {exr}: cannot be written: No space left on device\n"
     assert exr.read_bytes() == EARLIER_EXR
     assert leftovers(folder) == []
+
+
+def test_companion_files(tmp_path):
+    """What a mesh file names: an OBJ's libraries (several on a line) and their texture
+    maps (options before the name), a GLB's external buffers and images; data URIs and
+    unreadable files name nothing."""
+    from phongcast.geometry import companion_files
+
+    (tmp_path / "a.mtl").write_text("newmtl m\nmap_Kd -o 0 0 0 tex.png\nbump b.png\n")
+    (tmp_path / "m.obj").write_text("mtllib a.mtl b.mtl\n" + TRIANGLE)
+    assert companion_files(tmp_path / "m.obj") == [tmp_path / n for n in
+                                                    ("a.mtl", "b.mtl", "tex.png", "b.png")]
+    document = (b'{"asset": {"version": "2.0"}, "buffers": [{"byteLength": 4}, '
+                b'{"uri": "x.bin"}], "images": [{"uri": "data:image/png;base64,AA"}, '
+                b'{"uri": "im%20g.png"}]}')
+    document += b" " * (-len(document) % 4)
+    glb = (b"glTF" + (2).to_bytes(4, "little") + (20 + len(document)).to_bytes(4, "little")
+           + len(document).to_bytes(4, "little") + b"JSON" + document)
+    (tmp_path / "s.glb").write_bytes(glb)
+    assert companion_files(tmp_path / "s.glb") == [tmp_path / "x.bin", tmp_path / "im g.png"]
+    (tmp_path / "bad.gltf").write_text("{not json")
+    assert companion_files(tmp_path / "bad.gltf") == []
+    assert companion_files(tmp_path / "missing.obj") == []

@@ -8,7 +8,12 @@ world origin keeps its precision.
 
 from __future__ import annotations
 
+import json
 import math
+import mmap
+import re
+import struct
+import urllib.parse
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -184,6 +189,61 @@ def load_mesh_file(scene_file: Path, key: str, path: Path
         warnings.warn(printable(f"{scene_file}: {key}: {path}: {note}"), GeometryWarning,
                       stacklevel=3)
     return parts
+
+
+# OBJ's material libraries, MTL's texture maps: a keyword and a file name to the end of the line
+_MTLLIB = re.compile(rb"^[ \t]*mtllib[ \t]+([^\r\n]+)", re.M)
+_MTL_MAP = re.compile(rb"^[ \t]*(?:map_\w+|bump|disp|decal|refl)[ \t]+([^\r\n]+)", re.M)
+
+
+def companion_files(mesh: Path) -> list[Path]:
+    """The files a mesh file names, which a render must not overwrite: an OBJ's material
+    libraries and their texture maps, a glTF's external buffers and images. Best effort: a
+    file that cannot be read or parsed names none (loading it reports what is wrong)."""
+    suffix = mesh.suffix.lower()
+    try:
+        if suffix == ".obj":
+            libraries = [mesh.parent / name for name in _names(_MTLLIB, mesh, split=True)]
+            return libraries + [mesh.parent / name for lib in libraries if lib.is_file()
+                                for name in _names(_MTL_MAP, lib, last=True)]
+        if suffix in (".gltf", ".glb"):
+            document = _gltf_json(mesh)
+            uris = [item.get("uri") for key in ("buffers", "images")
+                    for item in document.get(key, []) if isinstance(item, dict)]
+            return [mesh.parent / urllib.parse.unquote(uri) for uri in uris
+                    if isinstance(uri, str) and not uri.startswith("data:")]
+    except (OSError, ValueError, KeyError, struct.error):
+        return []
+    return []
+
+
+def _names(pattern: re.Pattern, path: Path, split: bool = False, last: bool = False
+           ) -> list[str]:
+    """The file names `pattern` finds in a text file, read through a memory map (a large OBJ
+    is scanned at the regex engine's speed, without a copy). split: a line may name several
+    (mtllib); last: the name is the last word (options may come first, as in map_Kd -s 1 1 1)."""
+    with path.open("rb") as file:
+        if path.stat().st_size == 0:
+            return []
+        with mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as text:
+            found = [m.group(1).decode("utf-8", "replace").strip()
+                     for m in pattern.finditer(text)]
+    if split:
+        return [name for line in found for name in line.split()]
+    return [line.split()[-1] for line in found if line.split()] if last else found
+
+
+def _gltf_json(path: Path) -> dict:
+    data = path.read_bytes()
+    if path.suffix.lower() == ".glb":  # header (magic, version, length), then the JSON chunk
+        length, kind = struct.unpack_from("<II", data, 12)
+        if kind != 0x4E4F534A:  # "JSON"
+            raise ValueError("no JSON chunk")
+        data = data[20:20 + length]
+    document = json.loads(data)
+    if not isinstance(document, dict):
+        raise ValueError("not a glTF document")
+    return document
 
 
 def _check_obj_text(fail: Callable[[str], SceneError], data: bytes) -> list[str]:

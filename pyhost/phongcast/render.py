@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .camera import CameraFrame
 from .film import all_or_nothing, write_exr, write_png
-from .geometry import SceneGeometry, build_geometry
+from .geometry import SceneGeometry, build_geometry, companion_files
 from .hits import HitBuffer, Tracer, trace_primary
 from .opencl import OpenCLShader
 from .reference import shade_reference
@@ -183,9 +183,10 @@ def relight(result: RenderResult, lights: tuple[Light, ...],
 
 
 def check_outputs(scene: Scene, *outputs: Path | None, inputs: tuple[Path, ...] = ()) -> None:
-    """Refuse, before rendering, outputs that would overwrite an input (the scene, its meshes,
-    the other `inputs`, such as lights files) or cannot be written."""
-    inputs = [scene.path, *(o.mesh for o in scene.objects if o.mesh), *inputs]
+    """Refuse, before rendering, outputs that would overwrite an input (the scene, its meshes
+    and the files they name, the other `inputs`, such as lights files) or cannot be written."""
+    meshes = [o.mesh for o in scene.objects if o.mesh]
+    inputs = [scene.path, *meshes, *(f for m in meshes for f in companion_files(m)), *inputs]
     given = [out for out in outputs if out is not None]
     for i, out in enumerate(given):
         if any(_same_file(out, path) for path in inputs):
