@@ -15,8 +15,8 @@ buffer; build: what was left of the OpenCL warm-up once tracing ended; render: t
 stages). Errors are against the float64
 reference of the same hit buffer: max_rel_error is the contract error of docs/lighting.md on
 the beauty, rms_error the root mean square difference over its largest value M. floor_ratio is
-median_s / the memory floor's median_s at the same size (null where no floor was measured).
-Fields that do not apply to a row are null.
+median_s / the memory floor's median_s at the same size and layers (null where no floor was
+measured). Fields that do not apply to a row are null.
 """
 
 from __future__ import annotations

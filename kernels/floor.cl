@@ -1,7 +1,8 @@
-// The memory floor of shade.cl: the same bytes in and out, no arithmetic. It reads the hit
-// buffer's four arrays and writes PLANES output planes (twenty for every layer, four for the
-// beauty alone), VW pixels a work-item, so a shading method's time can be quoted as a
-// multiple of the time the bytes alone take.
+// The memory floor of shade.cl: its bytes in and out, no arithmetic. It reads the hit buffer's
+// four arrays and writes PLANES output planes (twenty for every layer, four for the beauty
+// alone), VW pixels a work-item, so a shading method's time can be quoted as a multiple of the
+// time the bytes alone take. (A beauty-only shade does not read the depth t: its floor reads
+// 4 bytes a pixel more than it does.)
 // (The mesh and tables, a few kilobytes to megabytes read through caches, are left out.)
 
 #include "layers.h"

@@ -35,7 +35,7 @@ typedef struct {
     real_lanes x, y, z;
 } vec3_lanes;
 
-// xyz of `row`, from any address space; scalar loads (vload3 is a call on PoCL, real.h)
+// xyz of `row`, from any address space, as three scalar loads (vload3 is a call, real.h)
 #define SET_LANE(a, k, row)          \
     do {                             \
         (a).x.s[k] = (row)[0];       \

@@ -42,7 +42,8 @@ typedef PC_CAT(float, VW) floatv;
 //  - Every helper is inlined, not only the small ones LLVM picks.
 #define PC_INLINE inline __attribute__((always_inline))
 //  - Lane vectors are loaded and stored through pointers to these element-aligned types, not
-//    by vload16 and vstore16 (calls): one unaligned vector move each.
+//    by vload16 and vstore16 (calls): one unaligned vector move each. (vload3 and max(int)
+//    were calls too: hits.h reads xyz as three scalars and clamps with a comparison.)
 typedef realv __attribute__((aligned(sizeof(real)))) realv_unaligned;
 typedef floatv __attribute__((aligned(4))) floatv_unaligned;
 typedef intv __attribute__((aligned(4))) intv_unaligned;

@@ -16,7 +16,9 @@
 #include "lights.h"
 #include "phong.h"
 
-#if !defined(N_DIRECTIONAL) || !defined(WRITE_DEPTH)
+#if !defined(N_DIRECTIONAL) || !defined(N_POINT) || !defined(N_SPOT) ||            \
+    !defined(WRITE_DIFFUSE) || !defined(WRITE_SPECULAR) || !defined(WRITE_AMBIENT) || \
+    !defined(WRITE_EMISSIVE) || !defined(WRITE_DEPTH) || !defined(WRITE_NORMAL)
 #error "N_DIRECTIONAL, N_POINT, N_SPOT and WRITE_* must be defined when the program is built"
 #endif
 

@@ -258,8 +258,8 @@ def test_face_forward(precision):
 
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_safe_normalize(precision):
-    """x / |x| via rsqrt: a few roundings (OpenCL allows rsqrt 2 ulp): 4u per component; the
-    zero vector gives 0, not NaN."""
+    """x / |x| via rsqrt (fast; OpenCL allows it 2 ulp) or 1 / sqrt (accurate): a few
+    roundings, 4u per component; the zero vector gives 0, not NaN."""
     x = rounded(np.concatenate([RNG.normal(size=(3000, 3)) * np.logspace(-15, 15, 3000)[:, None],
                                 np.zeros((1, 3))]), precision)
     got = run("v3_safe_normalize", "v", "v", [x], precision, header="vec3.h")

@@ -3,6 +3,7 @@ the beauty is unchanged, and the EXR holds exactly the layers asked for."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 
 import numpy as np
@@ -15,6 +16,7 @@ from phongcast.buffers import ALIGNMENT
 from phongcast.hits import HitBuffer
 from phongcast.reference import shade_reference
 from phongcast.render import RenderOptions, opencl_shader, render, write_outputs
+from phongcast.scene import SceneError, load_scene
 from phongcast.shading import Layers
 
 
@@ -48,12 +50,39 @@ def test_fewer_layers_match_the_reference(traced, precision, names):
         assert err <= tol, f"{name}: contract error {err:.3g} > {tol:.3g} ({precision})"
 
 
-def test_beauty_only_equals_the_beauty_of_all_layers(traced):
-    """Leaving layers out removes stores only: the beauty is the same float for float."""
-    shader = opencl_shader(None, "fast")
+@pytest.mark.parametrize("precision", ["fast", "accurate"])
+def test_beauty_only_equals_the_beauty_of_all_layers(traced, precision):
+    """Leaving layers out removes stores only: the beauty is the same float for float, and
+    the placeholder bound in place of each layer left out is never written."""
+    shader = opencl_shader(None, precision)
     alone = shader.shade(traced.hits, traced.inputs, layers=("beauty",))
     every = shader.shade(traced.hits, traced.inputs)
     np.testing.assert_array_equal(alone.beauty, every.beauty)
+    np.testing.assert_array_equal(shader._placeholder, 0)
+
+
+def test_layers_and_out_must_agree(traced):
+    shader = opencl_shader(None, "fast")
+    out = Layers.touched(traced.hits.width, traced.hits.height, ("beauty", "depth"))
+    assert shader.shade(traced.hits, traced.inputs, out).names == ("beauty", "depth")
+    with pytest.raises(ValueError, match="differ from out's"):
+        shader.shade(traced.hits, traced.inputs, out, layers=("normal",))
+    with pytest.raises(TypeError, match="not the string 'beauty'"):
+        Layers.select("beauty")
+
+
+def test_memory_budget_counts_the_layers_kept(tmp_path):
+    """A pixel costs the hit buffer (16 B), 4 B a channel kept (8 for the float64 reference)
+    and 16 B of slack: 112 B with every layer, 48 B for the beauty alone. A budget between
+    the two refuses the one and allows the other."""
+    every, beauty = RenderOptions(), RenderOptions(layers=("beauty",))
+    assert (every.bytes_per_pixel, beauty.bytes_per_pixel) == (112, 48)
+    assert RenderOptions(backend="numpy").bytes_per_pixel == 16 + 20 * 8 + 16
+    scene = load_scene(SCENES / "terms.toml")
+    budget = 1000 * 1000 * 80
+    with pytest.raises(SceneError, match="over the memory budget"):
+        scene.with_size(1000, 1000, budget, every.bytes_per_pixel)
+    assert scene.with_size(1000, 1000, budget, beauty.bytes_per_pixel).width == 1000
 
 
 def test_a_missing_layer_says_so(traced):
@@ -82,14 +111,26 @@ def test_cli_layers(tmp_path):
         assert set(exr.channels()) == {"R", "G", "B", "A"}
 
 
-def test_cli_unknown_layer_is_one_line_exit_2(tmp_path):
+@pytest.mark.parametrize(("value", "fragment"), [("beauty,albedo", "unknown layer 'albedo'"),
+                                                ("", "needs layer names"),
+                                                ("depth,,normal", "needs layer names")])
+def test_cli_bad_layers_are_one_line_exit_2(tmp_path, value, fragment):
     out = tmp_path / "x.exr"
     done = subprocess.run([PHONGCAST, "render", SCENES / "terms.toml", "-o", out,
-                           "--layers", "beauty,albedo"], capture_output=True, text=True)
+                           "--layers", value], capture_output=True, text=True)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--layers" in lines[0] and "albedo" in lines[0], done.stderr
+    assert len(lines) == 1 and "--layers" in lines[0] and fragment in lines[0], done.stderr
     assert "Traceback" not in done.stderr and not out.exists()
+
+
+def test_cli_all_among_names_means_all(tmp_path):
+    out = tmp_path / "all.exr"
+    done = subprocess.run([PHONGCAST, "render", SCENES / "terms.toml", "-o", out, "--width",
+                           "16", "--height", "12", "--layers", "all,depth", "--quiet",
+                           "--stats"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.splitlines()[-1])["layers"] == list(Layers.ALL)
 
 
 def test_kernel_buffers_are_aligned():

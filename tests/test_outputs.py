@@ -254,10 +254,12 @@ def test_companion_files(tmp_path):
     unreadable files name nothing."""
     from phongcast.geometry import companion_files
 
-    (tmp_path / "a.mtl").write_text("newmtl m\nmap_Kd -o 0 0 0 tex.png\nbump b.png\n")
-    (tmp_path / "m.obj").write_text("mtllib a.mtl b.mtl\n" + TRIANGLE)
-    assert companion_files(tmp_path / "m.obj") == [tmp_path / n for n in
-                                                    ("a.mtl", "b.mtl", "tex.png", "b.png")]
+    (tmp_path / "a.mtl").write_text("newmtl m\nMAP_KD -o 0 0 0 tex.png\nbump b.png\n")
+    (tmp_path / "m.obj").write_text("mtllib a.mtl b.mtl\nMTLLIB my mats.mtl\n" + TRIANGLE)
+    names = {p.name for p in companion_files(tmp_path / "m.obj")}
+    assert {"a.mtl", "b.mtl", "my mats.mtl", "tex.png", "b.png"} <= names, names
+    (tmp_path / "nulls.gltf").write_text('{"buffers": null, "images": [null, {"uri": 3}]}')
+    assert companion_files(tmp_path / "nulls.gltf") == []
     document = (b'{"asset": {"version": "2.0"}, "buffers": [{"byteLength": 4}, '
                 b'{"uri": "x.bin"}], "images": [{"uri": "data:image/png;base64,AA"}, '
                 b'{"uri": "im%20g.png"}]}')

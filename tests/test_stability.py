@@ -96,10 +96,12 @@ def test_huge_shininess(scene_file, sh, fov):
     assert ((spec > 0.01) & (spec < 0.99)).mean() > 0.2
 
 
-def test_r_dot_v_exactly_one(scene_file):
+@pytest.mark.parametrize("sh", [5000.0, 1e20])
+def test_r_dot_v_exactly_one(scene_file, sh):
     """The camera axis straight down, the light straight down: on the centre pixel r = n = v
-    and (r.v)^sh = 1 exactly, for any sh."""
-    path = scene_file(overhead("specular = 0.75\nshininess = 5000", """
+    and (r.v)^sh = 1 exactly, for any sh. At sh = 1e20 the highlight cutoff c^(1/sh) rounds
+    to 1 in float32 and float64: it is kept below 1, or the peak itself would be dropped."""
+    path = scene_file(overhead(f"specular = 0.75\nshininess = {sh:g}", """
         [[lights]]
         type = "directional"
         direction = [0, -1, 0]

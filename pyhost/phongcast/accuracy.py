@@ -66,8 +66,12 @@ def contract_floor(inputs: ShadingInputs) -> float:
     return M_FLOOR * one_light_scale(inputs)
 
 
-def highlight_cutoff(shininess: np.ndarray, inputs: ShadingInputs) -> np.ndarray:
-    """The r.v at or below which the OpenCL shader may drop a highlight (kernels/phong.h).
+def highlight_cutoff(shininess: np.ndarray, inputs: ShadingInputs,
+                     dtype: type = np.float64) -> np.ndarray:
+    """The r.v at or below which the OpenCL shader may drop a highlight (kernels/phong.h), as
+    `dtype` values: rounded down, never up (a cutoff rounded up would drop more than the bound
+    below allows), and below 1 (at sh of 1e9 and more, c^(1/sh) rounds to 1 in float32, and a
+    cutoff of 1 would drop the peak itself, where x^sh = 1).
 
     Dropping x^sh <= c costs each light at most c att s_s m_s <= c G S at a pixel, where S is
     one_light_scale (intensity x colour x reflectance) and G bounds the falloff, att /
@@ -82,7 +86,10 @@ def highlight_cutoff(shininess: np.ndarray, inputs: ShadingInputs) -> np.ndarray
     c = 0.5 * fast_tolerance(0) * 0.1 * M_FLOOR / (max(len(lights.rows), 1) * gain)
     sh = np.asarray(shininess, dtype=np.float64)
     with np.errstate(divide="ignore"):
-        return np.where(sh > 0, c ** (1 / np.where(sh > 0, sh, 1)), -1.0)
+        exact = np.where(sh > 0, c ** (1 / np.where(sh > 0, sh, 1)), -1.0)
+    cutoff = exact.astype(dtype)
+    cutoff = np.where(cutoff.astype(np.float64) > exact, np.nextafter(cutoff, dtype(-2)), cutoff)
+    return np.minimum(cutoff, np.nextafter(dtype(1), dtype(0)))
 
 
 def tolerance(precision: str, inputs: ShadingInputs) -> float:

@@ -4,6 +4,8 @@ They start on a 128-byte boundary: each work-item loads and stores whole 16-lane
 multiples of 64 bytes from an array's start, so on NumPy's own 16-byte alignment every such
 access straddled two cache lines (a 1080p shade with every layer took 4 ms, 15%, longer,
 measured); 128 bytes is also PoCL's base address alignment for CL_MEM_USE_HOST_PTR buffers.
+The planes of a layer after its first are aligned as well when width x height is a multiple
+of 16 (1920x1080 and the other common sizes are); otherwise their accesses straddle lines.
 """
 
 from __future__ import annotations

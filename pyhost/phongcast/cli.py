@@ -83,9 +83,12 @@ def _gib(text: str) -> int:
 
 def _layers(text: str) -> tuple[str, ...]:
     """--layers: 'all', or a comma-separated list of layer names (the beauty is always kept)."""
-    if text == "all":
-        return Layers.ALL
     names = tuple(name.strip() for name in text.split(","))
+    if "all" in names:
+        return Layers.ALL
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"needs layer names separated by commas, such as "
+                                         f"beauty or depth,normal; got {text!r}")
     try:
         return Layers.select(names)
     except ValueError as err:
@@ -217,14 +220,14 @@ def _relit_path(out: Path | None, lights_file: Path) -> Path | None:
 
 
 def _render(args: argparse.Namespace) -> int:
-    scene = load_scene(args.scene, args.memory_budget)
+    options = RenderOptions(width=args.width, height=args.height, backend=args.backend,
+                            precision=args.precision, device=args.device,
+                            memory_budget=args.memory_budget, layers=args.layers)
+    scene = load_scene(args.scene, args.memory_budget, options.bytes_per_pixel)
     relit = [(f, _relit_path(args.output, f), _relit_path(args.png, f)) for f in args.lights_from]
     check_outputs(scene, args.output, args.png, *(p for _, exr, png in relit for p in (exr, png)),
                   inputs=tuple(args.lights_from))
     lights = [load_lights(f, scene) for f, _, _ in relit]  # every input checked before tracing
-    options = RenderOptions(width=args.width, height=args.height, backend=args.backend,
-                            precision=args.precision, device=args.device,
-                            memory_budget=args.memory_budget, layers=args.layers)
     if args.backend == "opencl":
         opencl_shader(args.device, args.precision)  # a bad --device fails before any tracing
     stages = 6 + 2 * len(relit)  # the five stages of render and its write; each relight, write

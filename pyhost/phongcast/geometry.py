@@ -191,9 +191,11 @@ def load_mesh_file(scene_file: Path, key: str, path: Path
     return parts
 
 
-# OBJ's material libraries, MTL's texture maps: a keyword and a file name to the end of the line
-_MTLLIB = re.compile(rb"^[ \t]*mtllib[ \t]+([^\r\n]+)", re.M)
-_MTL_MAP = re.compile(rb"^[ \t]*(?:map_\w+|bump|disp|decal|refl)[ \t]+([^\r\n]+)", re.M)
+# OBJ's material libraries, MTL's texture maps: a keyword (any case, as trimesh reads them)
+# and file names to the end of the line
+_MTLLIB = re.compile(rb"^[ \t]*mtllib[ \t]+([^\r\n]+)", re.M | re.I)
+_MTL_MAP = re.compile(rb"^[ \t]*(?:map_\w+|bump|disp|decal|refl)[ \t]+([^\r\n]+)",
+                      re.M | re.I)
 
 
 def companion_files(mesh: Path) -> list[Path]:
@@ -203,13 +205,14 @@ def companion_files(mesh: Path) -> list[Path]:
     suffix = mesh.suffix.lower()
     try:
         if suffix == ".obj":
-            libraries = [mesh.parent / name for name in _names(_MTLLIB, mesh, split=True)]
+            libraries = [mesh.parent / name for name in _names(_MTLLIB, mesh)]
             return libraries + [mesh.parent / name for lib in libraries if lib.is_file()
-                                for name in _names(_MTL_MAP, lib, last=True)]
+                                for name in _names(_MTL_MAP, lib)]
         if suffix in (".gltf", ".glb"):
             document = _gltf_json(mesh)
             uris = [item.get("uri") for key in ("buffers", "images")
-                    for item in document.get(key, []) if isinstance(item, dict)]
+                    if isinstance(document.get(key), list)
+                    for item in document[key] if isinstance(item, dict)]
             return [mesh.parent / urllib.parse.unquote(uri) for uri in uris
                     if isinstance(uri, str) and not uri.startswith("data:")]
     except (OSError, ValueError, KeyError, struct.error):
@@ -217,29 +220,29 @@ def companion_files(mesh: Path) -> list[Path]:
     return []
 
 
-def _names(pattern: re.Pattern, path: Path, split: bool = False, last: bool = False
-           ) -> list[str]:
+def _names(pattern: re.Pattern, path: Path) -> list[str]:
     """The file names `pattern` finds in a text file, read through a memory map (a large OBJ
-    is scanned at the regex engine's speed, without a copy). split: a line may name several
-    (mtllib); last: the name is the last word (options may come first, as in map_Kd -s 1 1 1)."""
+    is scanned at the regex engine's speed, without a copy). A line may mean one name with
+    spaces (as trimesh reads `mtllib my mats.mtl`), several names (`mtllib a.mtl b.mtl`) or
+    options then a name (`map_Kd -s 1 1 1 wood.png`): each reading is protected."""
     with path.open("rb") as file:
         if path.stat().st_size == 0:
             return []
         with mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as text:
-            found = [m.group(1).decode("utf-8", "replace").strip()
+            lines = [m.group(1).decode("utf-8", "replace").strip()
                      for m in pattern.finditer(text)]
-    if split:
-        return [name for line in found for name in line.split()]
-    return [line.split()[-1] for line in found if line.split()] if last else found
+    return list(dict.fromkeys(name for line in lines for name in (line, *line.split())))
 
 
 def _gltf_json(path: Path) -> dict:
-    data = path.read_bytes()
     if path.suffix.lower() == ".glb":  # header (magic, version, length), then the JSON chunk
-        length, kind = struct.unpack_from("<II", data, 12)
-        if kind != 0x4E4F534A:  # "JSON"
-            raise ValueError("no JSON chunk")
-        data = data[20:20 + length]
+        with path.open("rb") as file:
+            length, kind = struct.unpack("<II", file.read(20)[12:20])
+            if kind != 0x4E4F534A:  # "JSON"
+                raise ValueError("no JSON chunk")
+            data = file.read(length)
+    else:
+        data = path.read_bytes()
     document = json.loads(data)
     if not isinstance(document, dict):
         raise ValueError("not a glTF document")

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .scene import (
+    BYTES_PER_PIXEL,
     DEFAULT_MEMORY_BUDGET,
     Camera,
     Light,
@@ -183,7 +184,8 @@ def framing_camera(corners: np.ndarray, fov: float = 40.0) -> Camera:
                   look_at=tuple(float(c) for c in centre), fov=fov)
 
 
-def load_gltf_scene(path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
+def load_gltf_scene(path: Path, budget: int = DEFAULT_MEMORY_BUDGET,
+                    per_pixel: int = BYTES_PER_PIXEL) -> Scene:
     """A glTF file as a Scene at the default image size (the command line may change it)."""
     from .geometry import load_mesh_file
 
@@ -203,4 +205,4 @@ def load_gltf_scene(path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
     check_brightness(path, lights, (0.0, 0.0, 0.0), [("", Material())])
     scene = Scene(path=path, camera=camera, objects=(SceneObject(mesh=path, key="meshes"),),
                   lights=lights)
-    return scene.with_size(None, None, budget)
+    return scene.with_size(None, None, budget, per_pixel)

@@ -1,9 +1,9 @@
 """The OpenCL shader: kernels/shade.cl on PoCL's CPU device (or any OpenCL device).
 
 Programs are built once per process for each configuration (device, light counts by kind,
-precision). Mesh and table buffers are made once per `ShadingInputs` and kept; the hit buffer
-and the output layers are wrapped in place (CL_MEM_USE_HOST_PTR), which PoCL's CPU device
-uses without a copy.
+precision, the layers written). Mesh and table buffers are made once per `ShadingInputs` and
+kept; the hit buffer and the output layers are wrapped in place (CL_MEM_USE_HOST_PTR), which
+PoCL's CPU device uses without a copy.
 """
 
 from __future__ import annotations
@@ -203,7 +203,8 @@ class OpenCLShader:
         self._geometry = None
         self._kernels: dict[KernelConfig, object] = {}
         # the argument of each output layer a kernel is built not to write
-        self._unused = self._wrap(np.zeros(4, np.float32), writable=True)
+        self._placeholder = np.zeros(4, np.float32)  # never written (tests/test_layers.py)
+        self._unused = self._wrap(self._placeholder, writable=True)
         # One launch at a time: a kernel's arguments are set, then it is enqueued, and the
         # render's warm-up thread shares this shader with the caller's.
         self._lock = threading.Lock()
@@ -239,7 +240,8 @@ class OpenCLShader:
             self._geometry = g
         environment = np.concatenate([inputs.ambient, inputs.background])
         materials = inputs.materials.copy()
-        materials[:, M_HIGHLIGHT_CUTOFF] = highlight_cutoff(materials[:, M_SHININESS], inputs)
+        materials[:, M_HIGHLIGHT_CUTOFF] = highlight_cutoff(materials[:, M_SHININESS], inputs,
+                                                            self.real)
         with np.errstate(over="ignore"):  # a huge 1/range becomes inf in float32: w = 0
             self._tables = {name: np.ascontiguousarray(a, dtype=self.real) for name, a in (
                 ("materials", materials), ("lights", inputs.lights.rows),
@@ -267,10 +269,16 @@ class OpenCLShader:
         self.shade(HitBuffer.empty(1, 1), inputs, grid_pixels=pixels, layers=layers)
 
     def shade(self, hits: HitBuffer, inputs: ShadingInputs, out: Layers | None = None,
-              grid_pixels: int | None = None, layers: tuple[str, ...] = Layers.ALL) -> Layers:
-        """Shade every pixel of `hits` into `layers` (the beauty is always written); `out`,
-        float32 layers of the same size, is reused, and its own layers are the ones written.
+              grid_pixels: int | None = None, layers: tuple[str, ...] | None = None
+              ) -> Layers:
+        """Shade every pixel of `hits` into `layers` (default: all; the beauty is always
+        written). `out`, float32 layers of the same size, is reused: its own layers are the
+        ones written, and `layers`, if given too, must name the same.
         grid_pixels: launch as for an image of that many pixels (see prepare)."""
+        if layers is None:
+            layers = out.names if out is not None else Layers.ALL
+        elif out is not None and Layers.select(layers) != out.names:
+            raise ValueError(f"layers {Layers.select(layers)} differ from out's {out.names}")
         with self._lock:
             return self._shade(hits, inputs, out, grid_pixels, layers)
 

@@ -43,6 +43,14 @@ class RenderOptions:
     def __post_init__(self) -> None:  # the beauty added, Layers.ALL's order, names checked
         object.__setattr__(self, "layers", Layers.select(self.layers))
 
+    @property
+    def bytes_per_pixel(self) -> int:
+        """What a pixel of this render costs at its peak, for the memory budget: the hit
+        buffer, the layers kept (float32 for OpenCL, float64 for the reference) and 16 B of
+        slack (measured at 3840x2160: 102 B with every layer, 37 B for the beauty alone)."""
+        floats = sum(Layers.CHANNELS[name] for name in self.layers)
+        return 16 + floats * (8 if self.backend == "numpy" else 4) + 16
+
 
 @dataclass
 class RenderResult:
@@ -63,7 +71,8 @@ class RenderResult:
     def stats(self) -> dict[str, object]:
         return {**{k: round(v, 6) for k, v in self.seconds.items()}, "traced": self.traced,
                 "device": self.device, "width": self.hits.width, "height": self.hits.height,
-                "triangles": self.geometry.triangle_count, "lights": len(self.scene.lights)}
+                "triangles": self.geometry.triangle_count, "lights": len(self.scene.lights),
+                "layers": list(self.layers.names)}
 
 
 @functools.cache
@@ -137,8 +146,9 @@ def render(scene: Scene | str | Path, options: RenderOptions = RenderOptions(),
             on_stage(stage)
 
     if not isinstance(scene, Scene):
-        scene = load_scene(scene, options.memory_budget)
-    scene = scene.with_size(options.width, options.height, options.memory_budget)
+        scene = load_scene(scene, options.memory_budget, options.bytes_per_pixel)
+    scene = scene.with_size(options.width, options.height, options.memory_budget,
+                            options.bytes_per_pixel)
     if lights is not None:
         scene = replace(scene, lights=lights)
     geometry = build_geometry(scene)
@@ -185,7 +195,7 @@ def relight(result: RenderResult, lights: tuple[Light, ...],
 def check_outputs(scene: Scene, *outputs: Path | None, inputs: tuple[Path, ...] = ()) -> None:
     """Refuse, before rendering, outputs that would overwrite an input (the scene, its meshes
     and the files they name, the other `inputs`, such as lights files) or cannot be written."""
-    meshes = [o.mesh for o in scene.objects if o.mesh]
+    meshes = list(dict.fromkeys(o.mesh for o in scene.objects if o.mesh))
     inputs = [scene.path, *meshes, *(f for m in meshes for f in companion_files(m)), *inputs]
     given = [out for out in outputs if out is not None]
     for i, out in enumerate(given):

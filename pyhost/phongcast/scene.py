@@ -24,8 +24,10 @@ GLTF_SUFFIXES = (".gltf", ".glb")
 SHAPES = ("sphere", "plane", "box", "torus", "cylinder")
 MAX_SIDE = 32768
 DEFAULT_MEMORY_BUDGET = 8 * 2**30  # bytes; raised with --memory-budget
-# What one pixel costs at the peak of a render: the hit buffer (16 B), the seven output layers
-# (beauty RGBA, four RGB terms, Z, N: 80 B), the EXR writer's copy of them (80 B) and slack.
+# What one pixel costs at the peak of a render at most: the hit buffer (16 B), the seven output
+# layers (beauty RGBA, four RGB terms, Z, N: 20 floats) in float64 as the NumPy reference makes
+# them (160 B), and slack (16 B). A render states its own cost (RenderOptions.bytes_per_pixel:
+# 112 B for OpenCL with every layer, 48 B for the beauty alone; measured 102 B and 37 B).
 BYTES_PER_PIXEL = 192
 # The fast shader and the EXR are float32 (largest 3.4e38): a shininess or a pixel beyond this
 # would become inf, and inf * 0 a NaN.
@@ -165,11 +167,12 @@ class Scene:
     background: Vec3 = (0.0, 0.0, 0.0)
 
     def with_size(self, width: int | None, height: int | None,
-                  budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
+                  budget: int = DEFAULT_MEMORY_BUDGET,
+                  per_pixel: int = BYTES_PER_PIXEL) -> Scene:
         """The scene at another image size (the command line's --width/--height)."""
         w = self.width if width is None else width
         h = self.height if height is None else height
-        check_image_size(self.path, w, h, budget)
+        check_image_size(self.path, w, h, budget, per_pixel)
         return replace(self, width=w, height=h)
 
 
@@ -390,33 +393,36 @@ def _fmt_bytes(n: float) -> str:
 
 
 def check_image_size(file: Path | str, width: int, height: int,
-                     budget: int = DEFAULT_MEMORY_BUDGET) -> None:
-    """Refuse absurd sizes before any allocation: the side limit, then the memory budget."""
+                     budget: int = DEFAULT_MEMORY_BUDGET, per_pixel: int = BYTES_PER_PIXEL
+                     ) -> None:
+    """Refuse absurd sizes before any allocation: the side limit, then the memory budget at
+    `per_pixel` bytes a pixel."""
     for name, value in (("image.width", width), ("image.height", height)):
         if isinstance(value, bool) or not isinstance(value, int):
             raise SceneError(file, name, f"must be an integer, got {_kind(value)}")
         if not 1 <= value <= MAX_SIDE:
             raise SceneError(file, name, f"must be from 1 to {MAX_SIDE}, got {_fmt_int(value)}")
-    need = width * height * BYTES_PER_PIXEL
+    need = width * height * per_pixel
     if need > budget:
         raise SceneError(file, "image", f"{width}x{height} needs about {_fmt_bytes(need)}, "
                                         f"over the memory budget of {_fmt_bytes(budget)} "
                                         "(raise it with --memory-budget)")
 
 
-def load_scene(path: Path | str, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
+def load_scene(path: Path | str, budget: int = DEFAULT_MEMORY_BUDGET,
+               per_pixel: int = BYTES_PER_PIXEL) -> Scene:
     """Read and validate a scene file: TOML, or glTF (.gltf, .glb). Mesh files are checked
     later, when they are loaded."""
     path = Path(path)
     if path.suffix.lower() in GLTF_SUFFIXES:
         from .gltf import load_gltf_scene
 
-        return load_gltf_scene(path, budget)
+        return load_gltf_scene(path, budget, per_pixel)
     try:
         data = read_input(path, "scene file")
     except UnreadableFile as err:
         raise SceneError(path, "", str(err)) from None
-    return parse_scene(parse_toml(path, data), path, budget)
+    return parse_scene(parse_toml(path, data), path, budget, per_pixel)
 
 
 def parse_toml(path: Path, data: bytes) -> dict[str, Any]:
@@ -475,12 +481,13 @@ def load_lights(path: Path | str, scene: Scene) -> tuple[Light, ...]:
     return lights
 
 
-def parse_scene(doc: dict[str, Any], path: Path, budget: int = DEFAULT_MEMORY_BUDGET) -> Scene:
+def parse_scene(doc: dict[str, Any], path: Path, budget: int = DEFAULT_MEMORY_BUDGET,
+                per_pixel: int = BYTES_PER_PIXEL) -> Scene:
     top = Table(path, "", doc, _TOP_KEYS)
     image = Table(path, "image", top._get("image", {}), {"width", "height"})
     width = image.integer("width", 640, 1, MAX_SIDE)
     height = image.integer("height", 480, 1, MAX_SIDE)
-    check_image_size(path, width, height, budget)
+    check_image_size(path, width, height, budget, per_pixel)
 
     camera = parse_camera(Table(path, "camera", top._get("camera", _REQUIRED), _CAMERA_KEYS))
 

@@ -155,6 +155,9 @@ class Layers:
     @staticmethod
     def select(names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
         """The layers to make for `names`: the beauty and the named ones, in CHANNELS order."""
+        if isinstance(names, str):  # "beauty" would be read as its letters
+            raise TypeError(f"layers must be a sequence of names, such as ({names!r},), "
+                            f"not the string {names!r}")
         unknown = sorted(set(names) - set(Layers.CHANNELS))
         if unknown:
             raise ValueError(f"unknown layer {unknown[0]!r}; the layers are "
