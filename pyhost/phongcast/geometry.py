@@ -15,7 +15,7 @@ import re
 import struct
 import urllib.parse
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,6 +161,7 @@ def load_mesh_file(scene_file: Path, key: str, path: Path
     except Exception as err:  # trimesh raises many types for bad files
         raise fail(f"is not a valid {suffix.upper()} file ({type(err).__name__}: {err})"
                    ) from None
+    base_colors = _gltf_base_colors(path) if suffix in ("gltf", "glb") else []
     parts, dropped, seen = [], 0, 0
     for node in loaded.graph.nodes_geometry:
         transform, name = loaded.graph[node]
@@ -171,7 +172,7 @@ def load_mesh_file(scene_file: Path, key: str, path: Path
         if not np.isfinite(transform).all():
             raise fail(f"has a NaN or infinite transform on node {name!r}")
         try:
-            material = _file_material(geom)
+            material = _file_material(geom, base_colors)
         except (TypeError, ValueError) as err:
             raise fail(f"material of {name!r} cannot be read ({err})") from None
         label = getattr(getattr(geom.visual, "material", None), "name", None) or name
@@ -392,7 +393,8 @@ def _area_weighted_normals(count: int, faces: np.ndarray, cross: np.ndarray) -> 
     return np.where(length > 0, acc / np.where(length > 0, length, 1.0), [0.0, 0.0, 1.0])
 
 
-def _file_material(geom: trimesh.Trimesh) -> Material | None:
+def _file_material(geom: trimesh.Trimesh, base_colors: list[tuple[float, ...]]
+                   ) -> Material | None:
     material = getattr(geom.visual, "material", None)
     if material is None:
         return None
@@ -411,11 +413,39 @@ def _file_material(geom: trimesh.Trimesh) -> Material | None:
                         shininess=float(raw.get("ns", 32.0)), ambient=rgb("ka", None),
                         emissive=rgb("ke", (0.0, 0.0, 0.0)))
     if isinstance(material, trimesh.visual.material.PBRMaterial):
-        return pbr_to_phong(material)
+        return pbr_to_phong(material, base_colors)
     return None
 
 
-def pbr_to_phong(material) -> Material:
+def _gltf_base_colors(path: Path) -> list[tuple[float, ...]]:
+    """Every material's baseColorFactor as the glTF file states it (RGBA floats; the default
+    for a material without one); none if the JSON cannot be read (trimesh then reports)."""
+    try:
+        materials = _gltf_json(path).get("materials")
+    except (OSError, ValueError, KeyError, struct.error):
+        return []
+    colors = []
+    for material in materials if isinstance(materials, list) else []:
+        pbr = material.get("pbrMetallicRoughness") if isinstance(material, dict) else None
+        factor = pbr.get("baseColorFactor") if isinstance(pbr, dict) else None
+        if factor is None:
+            factor = [1.0, 1.0, 1.0, 1.0]
+        if (isinstance(factor, list) and len(factor) == 4
+                and all(isinstance(c, int | float) for c in factor)):
+            colors.append(tuple(float(c) for c in factor))
+    return colors
+
+
+def _unquantized(rgba8: np.ndarray, base_colors: list[tuple[float, ...]]) -> np.ndarray:
+    """trimesh hands a glTF base colour over in 8 bits; the file's own floats where they are
+    the only ones that round to it (materials are not named reliably, so they are matched by
+    value), else the 8-bit value / 255."""
+    exact = {c for c in base_colors
+             if np.all(np.abs(np.asarray(c) * 255 - rgba8) <= 0.5 + 1e-6)}
+    return np.asarray(exact.pop()) if len(exact) == 1 else rgba8 / 255.0
+
+
+def pbr_to_phong(material, base_colors: Sequence[tuple[float, ...]] = ()) -> Material:
     """glTF metallic-roughness to Phong (docs/gltf.md). The base colour is m_d and m_a (as
     the spec says); the highlight follows the roughness r: sh = 2 / r^4 - 2, the Blinn-Phong
     exponent whose lobe matches a microfacet lobe of alpha = r^2 (capped at 10,000, r floored
@@ -426,8 +456,8 @@ def pbr_to_phong(material) -> Material:
         return default if value is None else value
 
     base = np.asarray(factor(material.baseColorFactor, [1.0, 1.0, 1.0, 1.0]), dtype=np.float64)
-    base = base / 255.0 if np.issubdtype(np.asarray(material.baseColorFactor).dtype,
-                                         np.integer) else base
+    if np.issubdtype(np.asarray(material.baseColorFactor).dtype, np.integer):
+        base = _unquantized(base, list(base_colors))
     diffuse = tuple(float(c) for c in base[:3])
     rough = min(max(float(factor(material.roughnessFactor, 1.0)), 0.0), 1.0)
     metal = min(max(float(factor(material.metallicFactor, 1.0)), 0.0), 1.0)
