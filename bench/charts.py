@@ -109,19 +109,25 @@ def stages(doc: dict, out: Path) -> None:
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     order = list(dict.fromkeys(r["stage"] for r in rows))
+    widest = max(sum(r["median_s"] for r in rows if r["scene"] == s) for s in scenes)
     for y, scene in enumerate(scenes):
-        left = 0.0
+        left, narrow = 0.0, []
         for r in (r for r in rows if r["scene"] == scene):
             i = order.index(r["stage"])
-            ax.barh([y], [r["median_s"]], left=left, color=f"C{i}",
-                    label=r["stage"] if y == 0 else None)
-            ax.text(left + r["median_s"] / 2, y, f"{r['median_s'] * 1000:.0f}", ha="center",
-                    va="center", fontsize=7)
+            ax.barh([y], [r["median_s"]], left=left, color=f"C{i}", height=0.6,
+                    label=f"{r['stage']}" if y == 0 else None)
+            ms = f"{r['median_s'] * 1000:.0f}"
+            if r["median_s"] > 0.03 * widest:  # the label fits on the bar
+                ax.text(left + r["median_s"] / 2, y, ms, ha="center", va="center", fontsize=7)
+            else:
+                narrow.append(f"{r['stage']} {ms}")
             left += r["median_s"]
+        ax.text(0, y + 0.33, ", ".join(narrow) + " ms", va="bottom", fontsize=7)
+    ax.set_ylim(-0.5, len(scenes) - 0.2)
     ax.set_yticks(range(len(scenes)),
                   [f"{s}\n{next(r['triangles'] for r in rows if r['scene'] == s):,} triangles"
                    for s in scenes], fontsize=8)
-    ax.set_xlabel("seconds (median; bar labels in ms)")
+    ax.set_xlabel("seconds (median; labels in ms)")
     ax.set_title(f"A whole render, {rows[0]['width']}x{rows[0]['height']}, by stage\n"
                  f"{_subtitle(doc)}", fontsize=9)
     ax.legend(fontsize=8, ncol=6, loc="upper center", bbox_to_anchor=(0.5, -0.25))
