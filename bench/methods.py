@@ -67,7 +67,7 @@ class MemoryFloor:
         import pyopencl as cl
 
         self.cl = cl
-        self.planes = sum(Layers.CHANNELS[name] for name in Layers.select(layers))
+        self.planes = Layers.floats(layers)
         shader = opencl_shader(None, "fast")
         self.context, self.queue = shader.context, shader.queue
         program = build_program(shader.device_index, "floor.cl",

@@ -76,22 +76,17 @@ __kernel void shade(const int n,  // pixels
     }
     store_vec3(beauty, base, n, color);
     store_plane(plane_at(beauty, 3, n), base, n, pick(hit, (realv)(R(1)), (realv)(R(0))));  // alpha
-#if WRITE_DIFFUSE
-    store_vec3(out_diffuse, base, n, diffuse);
-#endif
-#if WRITE_SPECULAR
-    store_vec3(out_specular, base, n, specular);
-#endif
-#if WRITE_AMBIENT
-    store_vec3(out_ambient, base, n, ambient);
-#endif
-#if WRITE_EMISSIVE
-    store_vec3(out_emissive, base, n, emissive);
-#endif
-#if WRITE_NORMAL
-    store_vec3(out_normal, base, n, normal);
-#endif
-#if WRITE_DEPTH  // the hit buffer's t is +inf on a miss already
-    store_plane(out_depth, base, n, convert_realv(load_floats(hit_t, base, n)));
-#endif
+    // WRITE_* are 0 or 1 at build time: a layer the render does not keep compiles to nothing
+    if (WRITE_DIFFUSE)
+        store_vec3(out_diffuse, base, n, diffuse);
+    if (WRITE_SPECULAR)
+        store_vec3(out_specular, base, n, specular);
+    if (WRITE_AMBIENT)
+        store_vec3(out_ambient, base, n, ambient);
+    if (WRITE_EMISSIVE)
+        store_vec3(out_emissive, base, n, emissive);
+    if (WRITE_NORMAL)
+        store_vec3(out_normal, base, n, normal);
+    if (WRITE_DEPTH)  // the hit buffer's t is +inf on a miss already
+        store_plane(out_depth, base, n, convert_realv(load_floats(hit_t, base, n)));
 }

@@ -184,6 +184,11 @@ def test_bad_gltf_is_a_clean_error(tmp_path):
     bad.write_text("{not json")
     with pytest.raises(SceneError, match="is not a glTF file"):
         load_scene(bad)
+    truncated = tmp_path / "truncated.glb"  # the header promises more JSON than the file has
+    truncated.write_bytes(b"glTF" + (2).to_bytes(4, "little") + (1000).to_bytes(4, "little")
+                          + (500).to_bytes(4, "little") + b"JSON" + b'{"asset":')
+    with pytest.raises(SceneError, match="not a well-formed GLB header"):
+        load_scene(truncated)
     doc = plane_gltf([{"extensions": {"KHR_lights_punctual": {"light": 5}}}], [])
     with pytest.raises(SceneError, match=r"nodes\[1\].*names no light"):
         load_scene(write(tmp_path, doc, "nolight.gltf"))

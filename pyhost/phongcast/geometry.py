@@ -8,11 +8,9 @@ world origin keeps its precision.
 
 from __future__ import annotations
 
-import json
 import math
 import mmap
 import re
-import struct
 import urllib.parse
 import warnings
 from collections.abc import Callable, Sequence
@@ -22,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from .gltf import read_gltf_json
 from .scene import (
     FLOAT32_LIMIT,
     REACH_LIMIT,
@@ -210,13 +209,13 @@ def companion_files(mesh: Path) -> list[Path]:
             return libraries + [mesh.parent / name for lib in libraries if lib.is_file()
                                 for name in _names(_MTL_MAP, lib)]
         if suffix in (".gltf", ".glb"):
-            document = _gltf_json(mesh)
+            document = read_gltf_json(mesh)
             uris = [item.get("uri") for key in ("buffers", "images")
                     if isinstance(document.get(key), list)
                     for item in document[key] if isinstance(item, dict)]
             return [mesh.parent / urllib.parse.unquote(uri) for uri in uris
                     if isinstance(uri, str) and not uri.startswith("data:")]
-    except (OSError, ValueError, KeyError, struct.error):
+    except (OSError, SceneError):
         return []
     return []
 
@@ -233,21 +232,6 @@ def _names(pattern: re.Pattern, path: Path) -> list[str]:
             lines = [m.group(1).decode("utf-8", "replace").strip()
                      for m in pattern.finditer(text)]
     return list(dict.fromkeys(name for line in lines for name in (line, *line.split())))
-
-
-def _gltf_json(path: Path) -> dict:
-    if path.suffix.lower() == ".glb":  # header (magic, version, length), then the JSON chunk
-        with path.open("rb") as file:
-            length, kind = struct.unpack("<II", file.read(20)[12:20])
-            if kind != 0x4E4F534A:  # "JSON"
-                raise ValueError("no JSON chunk")
-            data = file.read(length)
-    else:
-        data = path.read_bytes()
-    document = json.loads(data)
-    if not isinstance(document, dict):
-        raise ValueError("not a glTF document")
-    return document
 
 
 def _check_obj_text(fail: Callable[[str], SceneError], data: bytes) -> list[str]:
@@ -421,8 +405,8 @@ def _gltf_base_colors(path: Path) -> list[tuple[float, ...]]:
     """Every material's baseColorFactor as the glTF file states it (RGBA floats; the default
     for a material without one); none if the JSON cannot be read (trimesh then reports)."""
     try:
-        materials = _gltf_json(path).get("materials")
-    except (OSError, ValueError, KeyError, struct.error):
+        materials = read_gltf_json(path).get("materials")
+    except SceneError:
         return []
     colors = []
     for material in materials if isinstance(materials, list) else []:

@@ -8,6 +8,7 @@ node's local -Z axis.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import struct
@@ -36,16 +37,34 @@ GLB_JSON = 0x4E4F534A  # "JSON"
 
 
 def read_gltf_json(path: Path) -> dict[str, Any]:
-    """The glTF JSON document of a .gltf file, or the JSON chunk of a .glb file."""
+    """The glTF JSON document of a .gltf file, or the JSON chunk of a .glb file (read alone:
+    the binary chunk after it is trimesh's to read). A render reads it three times (the
+    scene's lights and camera, the materials' base colours, the files the outputs must not
+    overwrite): it is parsed once per version of the file. Do not modify the result."""
     try:
-        data = path.read_bytes()
+        stat = path.stat()
+    except OSError as err:
+        raise SceneError(path, "", f"cannot be read: {err.strerror or err}") from None
+    return _parsed_gltf_json(path, stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed_gltf_json(path: Path, mtime_ns: int, size: int) -> dict[str, Any]:
+    try:
+        with path.open("rb") as file:
+            data = file.read(20)  # a GLB's header and its first chunk's
+            if data[:4] != b"glTF":
+                data += file.read()
+            elif len(data) == 20:
+                data += file.read(struct.unpack_from("<I", data, 12)[0])
     except OSError as err:
         raise SceneError(path, "", f"cannot be read: {err.strerror or err}") from None
     try:
         if data[:4] == b"glTF":
             magic, _, length = struct.unpack_from("<III", data, 0)
             chunk_length, chunk_type = struct.unpack_from("<II", data, 12)
-            if magic != GLB_MAGIC or chunk_type != GLB_JSON or 20 + chunk_length > length:
+            if (magic != GLB_MAGIC or chunk_type != GLB_JSON or 20 + chunk_length > length
+                    or len(data) < 20 + chunk_length):
                 raise ValueError("not a well-formed GLB header")
             data = data[20:20 + chunk_length]
         doc = json.loads(data.decode("utf-8"))

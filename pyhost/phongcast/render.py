@@ -48,8 +48,7 @@ class RenderOptions:
         """What a pixel of this render costs at its peak, for the memory budget: the hit
         buffer, the layers kept (float32 for OpenCL, float64 for the reference) and 16 B of
         slack (measured at 3840x2160: 102 B with every layer, 37 B for the beauty alone)."""
-        floats = sum(Layers.CHANNELS[name] for name in self.layers)
-        return 16 + floats * (8 if self.backend == "numpy" else 4) + 16
+        return 16 + Layers.floats(self.layers) * (8 if self.backend == "numpy" else 4) + 16
 
 
 @dataclass

@@ -164,6 +164,11 @@ class Layers:
                              f"{', '.join(Layers.CHANNELS)}")
         return tuple(name for name in Layers.CHANNELS if name == "beauty" or name in names)
 
+    @staticmethod
+    def floats(names: tuple[str, ...]) -> int:
+        """The float planes (channels) of the layers made for `names`, the beauty's included."""
+        return sum(Layers.CHANNELS[name] for name in Layers.select(names))
+
     @classmethod
     def empty(cls, width: int, height: int, dtype: type = np.float32,
               names: tuple[str, ...] = ALL) -> Layers:
