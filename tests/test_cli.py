@@ -78,14 +78,16 @@ def test_bad_scene_is_one_line_exit_2(tmp_path):
     assert not out.exists()
 
 
-HEAVY = ("numpy", "trimesh", "pyopencl", "embreex", "OpenEXR", "PIL", "matplotlib")
+# importlib.metadata: 27 ms of start-up on its own (--version used to read the version with it)
+HEAVY = ("numpy", "trimesh", "pyopencl", "embreex", "OpenEXR", "PIL", "matplotlib",
+         "importlib.metadata")
 
 
 def modules_loaded_by(args: list[str]) -> set[str]:
-    """The heavy top-level packages imported by `phongcast ARGS`, in a fresh interpreter."""
+    """The heavy packages (HEAVY) imported by `phongcast ARGS`, in a fresh interpreter."""
     code = ("import sys\nfrom phongcast import cli\ntry:\n    cli.main(sys.argv[1:])\n"
             "except SystemExit:\n    pass\n"
-            "top = {m.split('.')[0] for m in sys.modules}\n"
+            "top = {m.split('.')[0] for m in sys.modules} | set(sys.modules)\n"
             f"print('loaded:', *sorted(top & set({HEAVY!r})))")
     done = subprocess.run([str(PHONGCAST.parent / "python"), "-c", code, *args],
                           capture_output=True, text=True, timeout=300)

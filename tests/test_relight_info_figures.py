@@ -74,9 +74,13 @@ def test_info_prints_metadata_and_layers(tmp_path):
     assert bad.returncode == 2 and "is not an OpenEXR file" in bad.stderr
 
 
-def test_version():
+def test_version_is_the_installed_distributions():
+    """version.py is the one place the version is written: the wheel's metadata comes from it."""
+    from importlib.metadata import version
+
     done = subprocess.run([str(PHONGCAST), "--version"], capture_output=True, text=True)
-    assert done.returncode == 0 and done.stdout.startswith("phongcast ")
+    assert done.returncode == 0
+    assert done.stdout.split() == ["phongcast", version("phongcast")], done.stdout
 
 
 @pytest.mark.parametrize("name", ["terms", "lobe", "incidence", "lights"])

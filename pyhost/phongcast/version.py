@@ -1,8 +1,5 @@
-"""The installed package's version, for --version and the EXR's metadata."""
+"""The package's version, for --version and the EXR's metadata: the one place it is written
+(pyproject.toml reads it from here). A constant, not importlib.metadata's lookup, because that
+import alone cost 27 ms of every command's start-up (python -X importtime)."""
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    VERSION = version("phongcast")
-except PackageNotFoundError:  # running from a source tree that was not installed
-    VERSION = "0+unknown"
+VERSION = "0.1.0"
