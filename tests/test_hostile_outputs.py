@@ -167,13 +167,13 @@ def test_own_symlink_in_sticky_folder_is_followed(folder, sticky):
 # ---- 9. temporary files: recognisable names, stale ones removed, SIGHUP -------------------
 
 def test_temporary_name_says_whose_it_is(folder, result, monkeypatch):
-    from PIL import Image
+    from phongcast import film
 
     seen = []
-    real_save = Image.Image.save
-    monkeypatch.setattr(Image.Image, "save",
-                        lambda self, fp, *a, **k: (seen.append(os.path.basename(fp)),
-                                                   real_save(self, fp, *a, **k)))
+    real_encode = film.encode_png
+    monkeypatch.setattr(film, "encode_png",
+                        lambda tmp, *a, **k: (seen.append(os.path.basename(tmp)),
+                                              real_encode(tmp, *a, **k)))
     write_png(folder / "out.png", result.layers.beauty)
     name, = seen
     assert name.startswith(".out.png.phongcast-") and name.endswith(".part")
@@ -214,10 +214,17 @@ def killed_writer(folder, sig: signal.Signals):
     """A render killed by `sig` while it writes (its PNG encoder made slow by a wrapper
     module): its exit status and stderr, and what it left."""
     (folder / "slow.py").write_text(
-        "import sys, time\nfrom PIL import Image\nreal = Image.Image.save\n"
-        "def save(self, fp, *a, **k):\n    real(self, fp, *a, **k)\n"
+        "import sys, threading, time\nfrom phongcast import film\nreal = film.png_chunks\n"
+        "def joining():\n"  # the main thread waits for this one: the EXR is written
+        "    frame = sys._current_frames()[threading.main_thread().ident]\n"
+        "    while frame is not None and (frame.f_code.co_name, frame.f_code.co_filename[-11:])"
+        " != ('join', 'pipeline.py'):\n"
+        "        frame = frame.f_back\n"
+        "    return frame is not None\n"
+        "def chunks(*a, **k):\n    yield from real(*a, **k)\n"
+        "    while not joining():\n        time.sleep(0.01)\n"
         "    print('WRITING', flush=True)\n    time.sleep(60)\n"
-        "Image.Image.save = save\n"
+        "film.png_chunks = chunks\n"
         "from phongcast.cli import main\nsys.exit(main(sys.argv[1:]))\n")
     process = subprocess.Popen([sys.executable, str(folder / "slow.py"), "render",
                                 str(folder / "scene.toml"), "-o", str(folder / "out.exr"),

@@ -12,11 +12,10 @@ import warnings
 
 import OpenEXR
 import pytest
-from PIL import Image
 
 import hostile
 from conftest import PHONGCAST
-from phongcast import RenderOptions, cli, render
+from phongcast import RenderOptions, cli, film, render
 from phongcast.film import OutputError, write_exr, write_png
 
 SCENE = hostile.SCENE.format(mesh="tri.obj")  # a triangle under a point light
@@ -60,7 +59,13 @@ def exr_failing(monkeypatch, error: BaseException) -> None:
 
 
 def png_failing(monkeypatch, error: BaseException) -> None:
-    monkeypatch.setattr(Image.Image, "save", lambda self, fp, *a, **k: half_then(error)(fp))
+    """The PNG encoder gives half a file's bytes, then fails."""
+
+    def chunks(rgb8, threads=None):
+        yield b"half a file"
+        raise error
+
+    monkeypatch.setattr(film, "png_chunks", chunks)
 
 
 @pytest.mark.parametrize("error", [RuntimeError("encoder bug"),

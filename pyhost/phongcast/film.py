@@ -27,6 +27,7 @@ import numpy as np
 from .choices import DEFAULT_COMPRESSION
 from .errors import SceneError
 from .layers import Layers
+from .png import png_chunks
 
 
 class OutputError(SceneError):
@@ -419,9 +420,5 @@ def write_png(path: Path, beauty: np.ndarray, exposure: float = 0.0) -> None:
 
 def encode_png(tmp: Path, beauty: np.ndarray, exposure: float = 0.0) -> None:
     """The preview of `beauty` as a PNG into `tmp`, a temporary file of atomic_path's."""
-    from PIL import Image
-
-    # zlib level 1: 2.5x faster than Pillow's default 6 (49 against 125 ms at 1920x1080,
-    # measured) for a preview 1.6x the bytes (481 against 306 kB)
-    Image.fromarray(preview_rgb8(beauty, exposure), "RGB").save(tmp, format="PNG",
-                                                                compress_level=1)
+    with open(tmp, "wb") as out:
+        out.writelines(png_chunks(preview_rgb8(beauty, exposure)))

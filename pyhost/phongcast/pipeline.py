@@ -252,7 +252,7 @@ class RenderResult:
         # thread that encodes into it is a daemon, which a signal does not wait for.
         with all_or_nothing(), contextlib.ExitStack() as stack:
             side = None
-            if png is not None:  # PIL and zlib release the GIL, as OpenEXR does
+            if png is not None:  # NumPy and zlib release the GIL, as OpenEXR does
                 tmp = stack.enter_context(atomic_path(png))
                 side = _Timed(seconds, "png", encode_png, tmp, self.layers.beauty, exposure)
                 side.start()
@@ -297,8 +297,10 @@ class _Timed:
             self.error = err
 
     def join(self) -> None:
-        if self.thread is not None:
-            self.thread.join()
+        # In short waits: a signal the kernel delivers to another thread (OpenEXR's, PoCL's)
+        # interrupts no wait of this one, and Python runs its handler when this thread wakes
+        while self.thread is not None and self.thread.is_alive():
+            self.thread.join(0.05)
         if self.error is not None:
             raise self.error
 
