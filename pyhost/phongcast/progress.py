@@ -10,9 +10,11 @@ from typing import TextIO
 
 class Progress:
     def __init__(self, total: int, label: str, enabled: bool | None = None,
-                 stream: TextIO | None = sys.stderr, delay: float = 0.0) -> None:
-        """delay: draw nothing until this many seconds have passed (quick work stays quiet).
-        No stream (stderr closed before Python started, `2>&-`): nothing is drawn."""
+                 stream: TextIO | None = None, delay: float = 0.0) -> None:
+        """stream: sys.stderr as it is now (not as it was when this module was imported) by
+        default; delay: draw nothing until this many seconds have passed (quick work stays
+        quiet). No stderr (closed before Python started, `2>&-`): nothing is drawn."""
+        stream = sys.stderr if stream is None else stream
         self.total, self.label, self.stream, self.delay = max(total, 1), label, stream, delay
         self.enabled = stream is not None and (stream.isatty() if enabled is None else enabled)
         self.drawn = False

@@ -1,25 +1,17 @@
-"""The command line: `phongcast render`, `sequence`, `devices`, `bench`, `info` and `figure`.
-Each command is a thin layer over the public Python API (phongcast/__init__.py, bench/,
-figures.py): parse, call, report."""
+"""The command line's arguments: the parser of every command, and the checks of each option's
+value. Only what the parser needs is imported, so that --help, --version and a usage error
+start at once; each command imports the pipeline it runs (cli/__init__.py)."""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import difflib
-import json
 import math
-import os
 import re
-import signal
-import sys
-import time
-import traceback
-import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import NoReturn
 
-from .choices import (
+from ..choices import (
     BACKENDS,
     DEFAULT_COMPRESSION,
     DEFAULT_LAYERS,
@@ -35,20 +27,11 @@ from .choices import (
     SAMPLINGS,
     square_root,
 )
-from .errors import FieldError, OpenCLError, SceneError, printable
-from .progress import Progress
-from .stats import process_seconds
-from .version import VERSION
+from ..errors import printable
+from ..version import VERSION
+from .console import EXIT_BAD_INPUT
 
-if TYPE_CHECKING:
-    from .pipeline import RenderOptions
-    from .sequence import Sequence
-
-# Only what the parser needs is imported above: each command imports the pipeline it runs, so
-# that --help and --version start at once.
 ALL_LAYERS = tuple(LAYER_CHANNELS)
-
-EXIT_BAD_INPUT = 2
 MAX_EXPOSURE = 64  # stops: 2^64 keeps every float32 pixel finite
 MAX_BUDGET_GIB = 2**20  # a pebibyte: beyond any machine, and its messages stay numbers
 
@@ -159,7 +142,7 @@ def _samples(text: str) -> int:
 
 def _layers(text: str) -> tuple[str, ...]:
     """--layers: 'all', or a comma-separated list of layer names (the beauty is always kept)."""
-    from .layers import Layers
+    from ..layers import Layers
 
     names = tuple(name.strip() for name in text.split(","))
     if "all" in names:
@@ -238,7 +221,7 @@ def _add_render_options(r: argparse.ArgumentParser) -> None:
                         "docs/caches.md)")
 
 
-def _parser() -> argparse.ArgumentParser:
+def parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="phongcast",
         description="Ray cast a scene with Embree and shade it with the Phong model in OpenCL.")
@@ -301,7 +284,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--verbose", action="store_true",
                    help="show OpenCL build logs, and the traceback of an internal error")
-    r.set_defaults(run=_render, command_parser=r)
+    r.set_defaults(command_parser=r)
     parser.commands["render"] = r
 
     s = commands.add_parser(
@@ -336,14 +319,13 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--verbose", action="store_true",
                    help="show the traceback of an internal error")
-    s.set_defaults(run=_sequence, command_parser=s)
+    s.set_defaults(command_parser=s)
     parser.commands["sequence"] = s
 
     d = commands.add_parser(
         "devices", help="list OpenCL platforms and devices",
         description="List the OpenCL devices; '*' marks the one render uses by default.",
         epilog="example: phongcast devices")
-    d.set_defaults(run=_devices)
     parser.commands["devices"] = d
 
     b = commands.add_parser(
@@ -359,7 +341,6 @@ def _parser() -> argparse.ArgumentParser:
                    help="small sizes and few repeats: about a minute at most")
     b.add_argument("--no-charts", action="store_true", help="write the JSON only")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
-    b.set_defaults(run=_bench)
     parser.commands["bench"] = b
 
     i = commands.add_parser(
@@ -368,7 +349,6 @@ def _parser() -> argparse.ArgumentParser:
                     "hash, device, precision, camera) and its layers.",
         epilog="example: phongcast info lights.exr")
     i.add_argument("exr", type=Path, help="an EXR written by phongcast render")
-    i.set_defaults(run=_info)
     parser.commands["info"] = i
 
     f = commands.add_parser(
@@ -382,369 +362,6 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"one or more of {', '.join(FIGURES)}, or all")
     f.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                    help="the folder for the PNGs (made if missing)")
-    f.set_defaults(run=_figure)
     parser.commands["figure"] = f
     return parser
 
-
-def _contradiction(args: argparse.Namespace) -> str | None:
-    """Why the render options given contradict each other, or None."""
-    png_only = args.output.suffix.lower() == ".png"
-    if args.backend == "numpy" and args.precision is not None:
-        return "--precision is the OpenCL shader's; --backend numpy is the float64 reference"
-    if args.backend == "numpy" and args.device is not None:
-        return "--device picks an OpenCL device; --backend numpy runs on NumPy"
-    if png_only and args.png is not None:
-        return f"-o {args.output} writes the PNG already; --png is a preview beside an EXR"
-    if png_only and args.layers != DEFAULT_LAYERS and args.layers != ("beauty",):
-        return f"-o {args.output} writes the beauty alone; --layers needs an EXR output"
-    if png_only and args.depth_miss != math.inf:
-        return f"-o {args.output} writes no depth; --depth-miss needs an EXR output"
-    if args.exposure != 0 and not png_only and args.png is None:
-        return "--exposure sets the PNG preview's; no PNG is written (add --png OUT.png)"
-    return None
-
-
-def _figure(args: argparse.Namespace) -> int:
-    from .figures import make_figures
-
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise SceneError(args.output, "", "figures need matplotlib: pip install "
-                                          "'phongcast[bench]'") from None
-    if args.output.exists() and not args.output.is_dir():
-        raise SceneError(args.output, "", "is a file, not a folder for the figures")
-    args.output.mkdir(parents=True, exist_ok=True)
-    for path in make_figures(args.names, args.output):
-        print(f"phongcast: wrote {path}")
-    return 0
-
-
-def _bench(args: argparse.Namespace) -> int:
-    if args.output.exists() and not args.output.is_dir():
-        raise SceneError(args.output, "", "is a file, not a folder for the results")
-    charts = not args.no_charts
-    if charts:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            raise SceneError(args.output, "", "charts need matplotlib: pip install "
-                                              "'phongcast[bench]', or pass --no-charts") from None
-    from .bench.run import main as bench_main
-
-    return bench_main(args.output, args.quick, charts, args.quiet)
-
-
-def _relit_path(out: Path | None, lights_file: Path) -> Path | None:
-    return None if out is None else out.with_name(f"{out.stem}-{lights_file.stem}{out.suffix}")
-
-
-def _options(args: argparse.Namespace) -> RenderOptions:
-    from .pipeline import RenderOptions
-
-    return RenderOptions(width=args.width, height=args.height, backend=args.backend,
-                         precision=args.precision or "fast", device=args.device,
-                         memory_budget=args.memory_budget, layers=args.layers,
-                         transparent=args.transparent, depth_miss=args.depth_miss,
-                         shadows=True if args.shadows else None,
-                         # render's own: a sequence renders a pixel's centre
-                         samples=getattr(args, "samples", 1),
-                         sampling=getattr(args, "sampling", "adaptive"),
-                         filter=getattr(args, "filter", "box"))
-
-
-def _sequence_of(scene_file: Path, scene) -> Sequence:
-    from .readers import load_sequence
-
-    sequence = load_sequence(scene_file, scene)
-    if sequence is None:
-        raise SceneError(scene_file, "sequence", "is required: the scene has no [sequence]")
-    return sequence
-
-
-def _no_cache(args: argparse.Namespace) -> None:
-    if args.no_cache:  # in the environment: a sequence's worker processes inherit it
-        os.environ["PHONGCAST_NO_CACHE"] = "1"
-
-
-def _render(args: argparse.Namespace) -> int:
-    startup = process_seconds()  # interpreter, this module's imports, the arguments
-    clock = time.perf_counter()
-    from . import check_outputs, load_lights, load_scene, render
-
-    before = {"startup": startup, "imports": time.perf_counter() - clock}
-    contradiction = _contradiction(args)
-    if contradiction is not None:
-        args.command_parser.error(contradiction)
-    png_only = args.output.suffix.lower() == ".png"
-    if png_only:  # the PNG is the beauty: no layer is shaded for nothing
-        args.png, args.output, args.layers = args.output, None, ("beauty",)
-    _no_cache(args)
-    options = _options(args)
-    if args.frame is not None:
-        return _render_frame(args, options)
-    clock = time.perf_counter()
-    budget = args.memory_budget
-    scene = options.applied(load_scene(args.scene, budget))
-    options.check_budget(scene)
-    relit = [(f, _relit_path(args.output, f), _relit_path(args.png, f)) for f in args.lights_from]
-    lights_files = tuple(args.lights_from)
-    check_outputs(scene, args.output, args.png, *(p for _, exr, png in relit for p in (exr, png)),
-                  inputs=lights_files)
-    # every input checked before tracing
-    lights = [load_lights(f, scene, budget) for f, _, _ in relit]
-    before["scene"] = time.perf_counter() - clock
-    # the stages of render (and shadows, when a light casts them; refine and samples when
-    # supersampled) and its write; each relight, write
-    shadows = any(light.casts_shadows(scene.shadows) for light in scene.lights)
-    stages = 8 + shadows + 2 * options.supersampled + 2 * len(relit)
-    how = {"compression": args.compression, "half": args.half}
-    results = []
-    try:
-        with Progress(stages, "render", enabled=False if args.quiet else None,
-                      delay=1.0) as bar:
-            result = render(scene, options, on_stage=bar.step)
-            written = result.write(args.output, args.png, args.exposure, inputs=lights_files,
-                                   **how)
-            bar.step("write")
-            results = [(result, args.output, args.png, written)]
-            for new_lights, (_, exr, png) in zip(lights, relit, strict=True):
-                again = result.relight(new_lights)
-                bar.step("relight")
-                written = again.write(exr, png, args.exposure, inputs=lights_files, **how)
-                bar.step("write")
-                results.append((again, exr, png, written))
-    except KeyboardInterrupt as err:  # say which outputs were written in full before it
-        earlier = tuple(p for _, exr, png, _ in results for p in (exr, png) if p is not None)
-        err.outputs_written = earlier + getattr(err, "outputs_written", ())
-        raise
-    whole = {"wall": process_seconds()}  # the process so far: what the user waited for
-    for i, (done, exr, png, written) in enumerate(results):
-        if args.stats:
-            extra = {**before, **written, **whole} if i == 0 else written
-            _print(json.dumps(done.stats() | {k: v if v is None else round(v, 6)
-                                              for k, v in extra.items()} | how))
-        else:
-            written = " and ".join(str(p) for p in (exr, png) if p is not None)
-            how = "" if done.traced else ", relit without tracing"
-            if not done.traced and done.sampling is not None and done.sampling.hits is None:
-                how = ", relit, its samples traced again (their hits exceeded the budget)"
-            _print(printable(f"phongcast: wrote {written} ({done.scene.width}x"
-                            f"{done.scene.height}, {done.device}{how})"))
-    return 0
-
-
-def _render_frame(args: argparse.Namespace, options: RenderOptions) -> int:
-    """render --frame K: the frame as the sequence renders it (frames.render_frame)."""
-    from . import check_outputs, load_scene
-    from .frames import render_frame
-    from .renderer import Renderer
-
-    if args.lights_from:
-        raise SceneError(args.lights_from[0], "", "--lights-from relights a scene, not a "
-                                                  "frame of its [sequence] (--frame)")
-    scene = load_scene(args.scene)
-    sequence = _sequence_of(args.scene, scene.with_size(args.width, args.height))
-    try:
-        sequence.subrange(args.frame, args.frame)
-    except FieldError as err:
-        raise err.at(args.scene, "sequence") from None
-    options.check_budget(scene.with_size(args.width, args.height))
-    check_outputs(scene, args.output, args.png)
-    result = render_frame(Renderer(options), scene, sequence, args.frame, args.output,
-                          args.png, args.exposure)
-    if args.stats:
-        print(json.dumps(result.stats() | {"frame": args.frame}))
-    else:
-        written = f"{args.output}" + (f" and {args.png}" if args.png else "")
-        print(f"phongcast: wrote {written} (frame {args.frame}, {result.scene.width}x"
-              f"{result.scene.height}, {result.device})")
-    return 0
-
-
-def _sequence(args: argparse.Namespace) -> int:
-    from . import check_outputs, load_scene
-    from .frames import FramePattern
-    from .sequencer import render_sequence
-
-    _no_cache(args)
-    exr = FramePattern(args.output)
-    png = FramePattern(args.png) if args.png else None
-    options = _options(args)
-    scene = load_scene(args.scene)
-    sized = scene.with_size(args.width, args.height)
-    sequence = _sequence_of(args.scene, sized)
-    options.check_budget(sized)
-    try:
-        frames = sequence.subrange(*(args.frames or (None, None)))
-    except FieldError as err:
-        raise err.at(args.scene, "sequence") from None
-    first, last = frames.start, frames.stop - 1
-    for pattern in (exr, png):
-        if pattern is not None:
-            folder = pattern.path(first).parent
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-            except OSError as err:  # a file in the way, no permission
-                raise SceneError(pattern.pattern, "", f"cannot make its folder {folder}: "
-                                                      f"{err.strerror or err}") from None
-    check_outputs(scene, *(p.path(k) for k in frames for p in (exr, png) if p is not None))
-    start = time.perf_counter()
-    with Progress(len(frames), "sequence", enabled=False if args.quiet else None) as bar:
-        done = render_sequence(scene, sequence, exr, png, frames=frames, options=options,
-                               exposure=args.exposure, workers=args.workers,
-                               scheduler=args.scheduler, resume=args.resume,
-                               on_frame=lambda k: bar.step(f"frame {k}"))
-    seconds = time.perf_counter() - start
-    skipped = len(frames) - len(done)
-    rate = f", {len(done) / seconds:.2f} frames/s" if done else ""
-    print(f"phongcast: wrote {len(done)} frame{'' if len(done) == 1 else 's'} of {first} to "
-          f"{last} to {args.output}"
-          + (f" and {args.png}" if png else "") + f" ({seconds:.1f} s{rate}"
-          + (f"; {skipped} complete, skipped" if args.resume else "") + ")")
-    return 0
-
-
-def _info(args: argparse.Namespace) -> int:
-    from .film import read_exr_info
-
-    (width, height), metadata, layers = read_exr_info(args.exr)
-    print(f"{args.exr}: {width}x{height}")
-    for key, value in metadata.items():
-        print(f"  {key}: {value}")
-    print("  layers: " + ", ".join(f"{name} ({' '.join(channels)})"
-                                   for name, channels in layers.items()))
-    return 0
-
-
-def _devices(args: argparse.Namespace) -> int:
-    from .opencl import default_device_index, list_devices, no_device_reason
-
-    devices = list_devices()
-    if not devices:
-        _print(printable(f"{no_device_reason()}; --backend numpy renders without OpenCL"))
-        return 1
-    chosen = default_device_index()
-    for info in devices:
-        mark = "*" if info.index == chosen else " "
-        print(f"{mark} {info.index}: {info.platform} / {info.name} ({info.kind})")
-    return 0
-
-
-def _colour(text: str, code: str) -> str:
-    """ANSI colour on a terminal only, and not when NO_COLOR is set (no-color.org)."""
-    if sys.stderr is not None and sys.stderr.isatty() and not os.environ.get("NO_COLOR"):
-        return f"\033[{code}m{text}\033[0m"
-    return text
-
-
-def _say(line: str) -> None:
-    """One line on stderr; nothing if there is no stderr (closed: `2>&-`), so that a message
-    that cannot be shown never changes the exit status."""
-    if sys.stderr is None:
-        return
-    with contextlib.suppress(OSError, ValueError):  # ValueError: closed in Python
-        print(line, file=sys.stderr, flush=True)
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    _say(f"phongcast: {_colour('warning:', '33')} {printable(str(message))}")
-
-
-def _error(message: str) -> None:
-    _say(f"phongcast: {_colour('error:', '31')} {printable(message)}")
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM or SIGHUP: unwinds like Ctrl-C (half-written outputs are removed on the way
-    out), and exits with 128 + the signal's number, as a shell reports a process it killed."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-def _terminated(signum, frame) -> NoReturn:
-    raise Terminated(signum)
-
-
-CAUGHT_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    warnings.showwarning = _show_warning
-    previous = _catch_signals()
-    try:
-        return _flushed(_run(args))
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-
-
-def _catch_signals() -> dict[int, object]:
-    """Make SIGTERM and SIGHUP unwind like Ctrl-C; returns the handlers to put back."""
-    previous = {}
-    for signum in CAUGHT_SIGNALS:
-        try:
-            if signal.getsignal(signum) is signal.SIG_DFL:
-                previous[signum] = signal.signal(signum, _terminated)
-        except ValueError:  # not the main thread: signals belong to whoever runs us
-            break
-    return previous
-
-
-def _stdout_error(err: Exception) -> SceneError:
-    return SceneError("standard output", "",
-                      f"cannot be written: {getattr(err, 'strerror', None) or err}")
-
-
-def _print(line: str) -> None:
-    """A line on standard output; a full disk or a closed pipe behind it is bad output."""
-    try:
-        print(line)
-    except (OSError, ValueError) as err:
-        raise _stdout_error(err) from None
-
-
-def _flushed(status: int) -> int:
-    """Standard output written out now, so that a full disk or a closed pipe behind it is one
-    line and a failing status, not a traceback when the interpreter exits."""
-    try:
-        sys.stdout.flush()
-    except (OSError, ValueError) as err:
-        _error(str(_stdout_error(err)))
-        with contextlib.suppress(OSError, ValueError):  # what it holds goes nowhere, quietly
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_BAD_INPUT
-    return status
-
-
-def _run(args: argparse.Namespace) -> int:
-    verbose = getattr(args, "verbose", False)
-    try:
-        return args.run(args)
-    except SceneError as err:  # bad input, and outputs that cannot be written
-        _error(str(err))
-    except OpenCLError as err:
-        _error(str(err))
-        if verbose and err.log:
-            _say(err.log)
-    except KeyboardInterrupt as err:
-        written = getattr(err, "outputs_written", ())
-        done = (f"{' and '.join(str(p) for p in written)} written in full before it; "
-                if written else "")
-        _say(printable(f"phongcast: interrupted; {done}no file was left half-written"))
-        return 128 + getattr(err, "signum", signal.SIGINT)
-    except MemoryError:
-        _error("out of memory; a smaller --width/--height needs less")
-    except Exception as err:  # a bug, not bad input: still one line, the traceback on demand
-        _error(f"internal error ({type(err).__name__}: {err}); --verbose shows the traceback")
-        if verbose:
-            traceback.print_exc()
-    return EXIT_BAD_INPUT
-
-
-if __name__ == "__main__":
-    sys.exit(main())
