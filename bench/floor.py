@@ -63,11 +63,11 @@ def render_stats(scene: Path, folder: Path) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1920x1080")
     parser.add_argument("--rounds", type=int, default=5)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     width, height = (int(x) for x in args.size.split("x"))
     seen: dict[str, list[float]] = {name: [] for name in [*STEPS, "write"]}
     renders = []
@@ -93,7 +93,8 @@ def main() -> None:
     for name, seconds in (("floor (their sum)", floor), ("render: trace + shade", work),
                           ("render: whole process", wall)):
         print(f"  {name:<24} {seconds * 1000:7.1f} ms = {seconds / work:4.1f}x trace + shade")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
