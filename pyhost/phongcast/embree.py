@@ -9,9 +9,11 @@ the very libembree4 that embreex ships (found in embreex's own package folder):
   robust, at low build quality;
 - `PacketTracer.trace`: the camera rays made and traced by the shim `embree_packets.c`, built
   at install time (setup.py) as `_embree_packets*.so`, in coherent 16-ray packets;
-  `PacketTracer.occluded`: shadow rays from arrays, 16 at a time. The shim gets
-  rtcIntersect16 and rtcOccluded16 as function pointers, so it neither links against
-  libembree4 nor cares about its hashed file name.
+  `PacketTracer.occluded`: shadow rays from arrays, 16 at a time;
+  `PacketTracer.trace_shadows`: shadow rays aimed by the shim itself from the hit buffer at
+  the lights (the rule of shadows.py), on every thread. The shim gets rtcIntersect16 and
+  rtcOccluded16 as function pointers, so it neither links against libembree4 nor cares about
+  its hashed file name.
 
 `packet_tracer()` finds the library, checks its version, loads the shim, probes the packet
 layout and compares 1000 rays (and as many occlusion rays) against embreex's own loop, once a
@@ -27,6 +29,7 @@ import math
 import os
 import threading
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
@@ -38,7 +41,7 @@ from .buffers import aligned_empty
 from .camera import CameraFrame
 
 SHIM_NAME = "_embree_packets"
-ABI_VERSION = 3  # PC_ABI_VERSION of embree_packets.c
+ABI_VERSION = 4  # PC_ABI_VERSION of embree_packets.c
 PACKET_WORDS = 32  # PC_WORDS of embree_packets.c: 32-bit words a lane in its packet buffer
 ENVIRONMENT = "PHONGCAST_PACKETS"  # "0": embreex's loop, no native code loaded
 
@@ -67,6 +70,9 @@ W_DIR_Z, W_TFAR, W_MASK, W_ID, W_U, W_V, W_PRIM, W_GEOM = 6, 8, 9, 10, 15, 16, 1
 BUILD_QUALITY = RTC_BUILD_QUALITY_LOW
 TILE = (4, 4)  # packet of 4 x 4 pixels: faster than 8 x 2 and 16 x 1 (measured)
 BAND_ROWS = 8  # rows a thread takes from the shared counter at a time
+# Shadow rays of a packet leave neighbouring pixels towards one light: coherent enough for
+# Embree's packet traversal (measured: see docs/tracing.md)
+SHADOW_QUERY_FLAGS = RTC_RAY_QUERY_FLAG_COHERENT
 
 
 class PacketWarning(RuntimeWarning):
@@ -187,6 +193,33 @@ class ShimCamera(ctypes.Structure):
                    float(frame.tan_half_fov))
 
 
+class ShimShadowRule(ctypes.Structure):
+    """struct pc_shadow_rule: shadows.py's constants, in float32."""
+
+    _fields_ = [(name, ctypes.c_float) for name in
+                ("origin", "float_scale", "int_scale", "triangle_scale", "keep",
+                 "distance_floor")]
+
+
+class ShimLight(ctypes.Structure):
+    """struct pc_light: one shadow-casting light, kind one of KINDS, its visibility bit `bit`
+    of word `word`."""
+
+    KINDS: ClassVar[tuple[str, ...]] = ("directional", "point", "spot")  # PC_LIGHT_*
+    _fields_ = [("kind", ctypes.c_int), ("word", ctypes.c_uint), ("bit", ctypes.c_uint),
+                ("position", ctypes.c_float * 3), ("direction", ctypes.c_float * 3),
+                *((name, ctypes.c_float) for name in ("intensity", "inv_range", "cos_outer",
+                                                       "inv_cone_width", "slack"))]
+
+
+class ShimShadowScene(ctypes.Structure):
+    """struct pc_shadow_scene: pointers to the geometry and the hit buffer."""
+
+    _fields_ = [(name, ctypes.c_void_p) for name in
+                ("positions", "normals", "faces", "prim", "u", "v")] + \
+        [("width", ctypes.c_int), ("height", ctypes.c_int)]
+
+
 def load_shim(path: Path) -> ctypes.CDLL:
     shim = ctypes.CDLL(str(path))
     p, i = ctypes.c_void_p, ctypes.c_int
@@ -198,6 +231,11 @@ def load_shim(path: Path) -> ctypes.CDLL:
     shim.pc_occluded.argtypes = [p, p, ctypes.c_long, p, p, p, ctypes.c_uint, p]
     shim.pc_directions.restype = None
     shim.pc_directions.argtypes = [ctypes.POINTER(ShimCamera), i, i, i, i, p, p]
+    shim.pc_trace_shadows.restype = ctypes.c_long
+    shim.pc_trace_shadows.argtypes = [p, p, ctypes.POINTER(ShimShadowScene), p, i,
+                                      ctypes.POINTER(ShimShadowRule), p, i, ctypes.c_uint, p, p]
+    shim.pc_offset_origins.restype = None
+    shim.pc_offset_origins.argtypes = [ctypes.POINTER(ShimShadowRule), ctypes.c_long, p, p, p, p]
     if (shim.pc_abi_version(), shim.pc_packet_words()) != (ABI_VERSION, PACKET_WORDS):
         raise NativeUnavailable(f"{path.name} has another interface than this module")
     return shim
@@ -221,25 +259,17 @@ class PacketTracer:
         Python threads makes one call into the shim (ctypes releases the GIL), which takes
         bands of BAND_ROWS rows from a counter they share until the image is done."""
         width, height = frame.width, frame.height
-        counter = aligned_empty(32, np.int32)  # a cache line of its own
-        counter[0] = 0
         camera = ShimCamera.of(frame)
-        arguments = (self.embree.intersect16, scene.scene, ctypes.byref(camera), width, height,
-                     counter.ctypes.data, height, BAND_ROWS, *TILE, RTC_RAY_QUERY_FLAG_COHERENT)
         pointers = tuple(a.ctypes.data for a in out)
-        threads = max(1, min(threads, -(-height // BAND_ROWS)))
-        traced = [0] * threads
 
-        def work(i: int) -> None:
+        def work(counter: int) -> int:
             scratch = np.empty(4 * width, np.float32)  # the column terms, one per thread
-            traced[i] = self.shim.pc_trace_primary(*arguments, scratch.ctypes.data, *pointers)
+            return self.shim.pc_trace_primary(
+                self.embree.intersect16, scene.scene, ctypes.byref(camera), width, height,
+                counter, height, BAND_ROWS, *TILE, RTC_RAY_QUERY_FLAG_COHERENT,
+                scratch.ctypes.data, *pointers)
 
-        workers = [threading.Thread(target=work, args=(i,)) for i in range(1, threads)]
-        for worker in workers:
-            worker.start()
-        work(0)
-        for worker in workers:
-            worker.join()
+        traced = in_bands(work, height, threads)
         if min(traced) < 0 or sum(traced) != width * height:
             raise RuntimeError(f"the packet tracer traced {traced} of {width * height} rays")
 
@@ -259,6 +289,40 @@ class PacketTracer:
             raise RuntimeError(f"the packet tracer traced {done} of {len(origins)} rays")
         return blocked
 
+    def trace_shadows(self, scene: NativeScene, normals: np.ndarray, hits: ShimShadowScene,
+                      lights: ctypes.Array, rule: ShimShadowRule, bits: np.ndarray,
+                      traced: np.ndarray, threads: int) -> int:
+        """The shim's shadow rays (pc_trace_shadows) of `lights` (ShimLight) at the hits
+        `hits` points to (its positions and faces are filled in here: the scene's own), into
+        the visibility planes `bits` and `traced` (C-contiguous uint32, words x pixels).
+        `normals`: the geometry's unit vertex normals, (V, 3) float32, C-contiguous. Each of
+        `threads` Python threads makes one call, as in `trace`. Returns the rays traced."""
+        hits.positions, hits.faces = scene.vertices.ctypes.data, scene.indices.ctypes.data
+        hits.normals = normals.ctypes.data
+
+        def work(counter: int) -> int:
+            return self.shim.pc_trace_shadows(
+                self.embree.occluded16, scene.scene, ctypes.byref(hits), lights, len(lights),
+                ctypes.byref(rule), counter, BAND_ROWS, SHADOW_QUERY_FLAGS, bits.ctypes.data,
+                traced.ctypes.data)
+
+        rays = in_bands(work, hits.height, threads)
+        if min(rays) < 0:
+            raise RuntimeError(f"the packet tracer refused the shadow rays ({rays})")
+        return sum(rays)
+
+    def offset_origins(self, rule: ShimShadowRule, p: np.ndarray, n: np.ndarray,
+                       span: np.ndarray | None = None) -> np.ndarray:
+        """The shim's ray origins: points p along unit normals n ((k, 3) float32), with the
+        triangle term where span (k,) is given (shadows.offset_ray_origin's rule): what the
+        tests check pc_trace_shadows' arithmetic with, bit for bit."""
+        p, n = (np.ascontiguousarray(a, dtype=np.float32) for a in (p, n))
+        span = None if span is None else np.ascontiguousarray(span, dtype=np.float32)
+        out = np.empty_like(p)
+        self.shim.pc_offset_origins(ctypes.byref(rule), len(p), p.ctypes.data, n.ctypes.data,
+                                    None if span is None else span.ctypes.data, out.ctypes.data)
+        return out
+
     def directions(self, frame: CameraFrame) -> np.ndarray:
         """The shim's rays of every pixel, (n, 3) float32, as CameraFrame.directions lays
         them out."""
@@ -267,6 +331,28 @@ class PacketTracer:
         self.shim.pc_directions(ctypes.byref(ShimCamera.of(frame)), frame.width, frame.height,
                                 0, frame.height, scratch.ctypes.data, out.ctypes.data)
         return out
+
+
+def in_bands(work: Callable[[int], int], rows: int, threads: int) -> list[int]:
+    """Runs work(counter) on up to `threads` threads at once, the calling one among them,
+    each making one call into the shim (ctypes releases the GIL); `counter` is the address of
+    the int32 from which the shim's calls take bands of BAND_ROWS of the `rows` rows until
+    none is left. Returns each call's result."""
+    counter = aligned_empty(32, np.int32)  # a cache line of its own
+    counter[0] = 0
+    threads = max(1, min(threads, -(-rows // BAND_ROWS)))
+    done = [0] * threads
+
+    def run(i: int) -> None:
+        done[i] = work(counter.ctypes.data)
+
+    workers = [threading.Thread(target=run, args=(i,)) for i in range(1, threads)]
+    for worker in workers:
+        worker.start()
+    run(0)
+    for worker in workers:
+        worker.join()
+    return done
 
 
 def probe_hit_layout(embree: Embree) -> int:

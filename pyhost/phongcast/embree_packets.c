@@ -1,6 +1,7 @@
 /* embree_packets.c: primary rays of a pinhole camera traced as coherent 16-ray packets
- * through Embree 4 (rtcIntersect16), and shadow rays 16 at a time (rtcOccluded16), for
- * phongcast.embree (docs/tracing.md).
+ * through Embree 4 (rtcIntersect16), and shadow rays 16 at a time (rtcOccluded16): from
+ * arrays (pc_occluded), or aimed here from the hit buffer at the lights (pc_trace_shadows),
+ * for phongcast.embree and phongcast.shadows (docs/tracing.md, docs/lighting.md).
  *
  * The shim includes no header and links against nothing: Embree's entry points are passed
  * in as a function pointer (phongcast.embree resolves it from the libembree4 that embreex
@@ -16,7 +17,7 @@
  * FMA would change the last bit (setup.py does; phongcast.embree checks it at start).
  */
 
-#define PC_ABI_VERSION 3
+#define PC_ABI_VERSION 4
 
 typedef unsigned long pc_size_t;
 
@@ -126,6 +127,51 @@ static int grab_rows(int* counter, int n) {
 #endif
 }
 
+/* The next band of rows [*band0, *band1) of the rows up to row1 that the threads share
+ * through *next_row, band_rows at a time; 0 when none is left. */
+static int next_band(int* next_row, int band_rows, int row1, int* band0, int* band1) {
+    *band0 = grab_rows(next_row, band_rows);
+    if (*band0 >= row1) return 0;
+    *band1 = *band0 + band_rows < row1 ? *band0 + band_rows : row1;
+    return 1;
+}
+
+/* A packet of 16 rays and its valid mask, 64-byte aligned within the struct's buffers (the
+ * compilers' alignment attributes differ; doing it by hand works with any), with the query's
+ * arguments. Not to be copied: pk and valid point into it. */
+struct pc_packet {
+    char packet_raw[PC_WORDS * 16 * 4 + 64];
+    char valid_raw[16 * 4 + 64];
+    float* pk;
+    unsigned int* pku;
+    int* valid;
+    struct pc_intersect_args args; /* RTCOccludedArguments has the same fields */
+};
+
+/* What Embree only reads stays as set here: origin, tnear (0), time, mask, id, flags. */
+static void packet_init(struct pc_packet* p, unsigned int query_flags) {
+    int k;
+    p->pk = (float*)(((pc_size_t)p->packet_raw + 63) & ~(pc_size_t)63);
+    p->pku = (unsigned int*)p->pk;
+    p->valid = (int*)(((pc_size_t)p->valid_raw + 63) & ~(pc_size_t)63);
+    {
+        char* a = (char*)&p->args;
+        for (k = 0; k < (int)sizeof p->args; k++) a[k] = 0;
+    }
+    p->args.flags = query_flags;
+    p->args.feature_mask = 0xFFFFFFFFu; /* RTC_FEATURE_FLAG_ALL */
+    for (k = 0; k < PC_WORDS * 16; k++) p->pku[k] = 0;
+    for (k = 0; k < 16; k++) {
+        p->pku[W_MASK * 16 + k] = 0xFFFFFFFFu;
+        p->pku[W_ID * 16 + k] = (unsigned int)k;
+    }
+}
+
+/* After rtcOccluded16: whether lane k's ray is blocked (Embree sets its tfar to -inf). */
+static int lane_blocked(const struct pc_packet* p, int k) {
+    return p->pku[W_TFAR * 16 + k] == 0xFF800000u;
+}
+
 /* Traces rows of a width x height image, one ray per pixel centre from the origin, in
  * packets of tile_w x tile_h pixels (tile_w * tile_h == 16; tile_h divides band_rows), and
  * writes their pixels of t (+inf on a miss), prim (-1), u, v (0): each array holds the
@@ -138,41 +184,28 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                       int width, int height, int* next_row, int row1, int band_rows,
                       int tile_w, int tile_h, unsigned int query_flags, float* scratch,
                       float* t, int* prim, float* u, float* v) {
-    /* The packet and its valid mask, 64-byte aligned within stack buffers (the compilers'
-     * alignment attributes differ; doing it by hand works with any). */
-    char packet_raw[PC_WORDS * 16 * 4 + 64];
-    char valid_raw[16 * 4 + 64];
-    float* pk = (float*)(((pc_size_t)packet_raw + 63) & ~(pc_size_t)63);
-    unsigned int* pku = (unsigned int*)pk;
-    int* valid = (int*)(((pc_size_t)valid_raw + 63) & ~(pc_size_t)63);
-    struct pc_intersect_args args;
+    struct pc_packet packet;
+    float* pk;
+    unsigned int* pku;
+    int* valid;
     union pc_bits inf_bits;
     float ys[4 * 16];
     float ux = cam->up[0], uy = cam->up[1], uz = cam->up[2];
     double h = cam->tan_half_fov;
     long traced = 0;
-    int band0, ty, tx, r, c, k;
+    int band0, band1, ty, tx, r, c, k;
 
     if (tile_w <= 0 || tile_h <= 0 || tile_w * tile_h != 16 || width <= 0 || height <= 0 ||
         row1 > height || band_rows <= 0 || band_rows % tile_h)
         return -1;
     inf_bits.u = 0x7F800000u;
-    {
-        char* a = (char*)&args;
-        for (k = 0; k < (int)sizeof args; k++) a[k] = 0;
-    }
-    args.flags = query_flags;
-    args.feature_mask = 0xFFFFFFFFu; /* RTC_FEATURE_FLAG_ALL */
-    /* What Embree only reads stays as set here: origin, tnear, time, mask, id, flags. */
-    for (k = 0; k < PC_WORDS * 16; k++) pku[k] = 0;
-    for (k = 0; k < 16; k++) {
-        pku[W_MASK * 16 + k] = 0xFFFFFFFFu;
-        pku[W_ID * 16 + k] = (unsigned int)k;
-    }
+    packet_init(&packet, query_flags);
+    pk = packet.pk;
+    pku = packet.pku;
+    valid = packet.valid;
     column_terms(cam, width, height, scratch);
 
-    while ((band0 = grab_rows(next_row, band_rows)) < row1) {
-        int band1 = band0 + band_rows < row1 ? band0 + band_rows : row1;
+    while (next_band(next_row, band_rows, row1, &band0, &band1)) {
         for (ty = band0; ty < band1; ty += tile_h) {
             for (r = 0; r < tile_h; r++) {
                 float y = pixel_y(ty + r, height, h);
@@ -204,7 +237,7 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                         }
                     }
                 }
-                intersect16(valid, scene, pk, &args);
+                intersect16(valid, scene, pk, &packet.args);
                 traced += lanes;
                 k = 0;
                 for (r = 0; r < tile_h; r++) {
@@ -262,27 +295,16 @@ typedef void (*pc_occluded16_fn)(const int* valid, void* scene, void* ray, void*
 long pc_occluded(pc_occluded16_fn occluded16, void* scene, long n, const float* origins,
                  const float* directions, const float* tfar, unsigned int query_flags,
                  unsigned char* blocked) {
-    char packet_raw[PC_WORDS * 16 * 4 + 64];
-    char valid_raw[16 * 4 + 64];
-    float* pk = (float*)(((pc_size_t)packet_raw + 63) & ~(pc_size_t)63);
-    unsigned int* pku = (unsigned int*)pk;
-    int* valid = (int*)(((pc_size_t)valid_raw + 63) & ~(pc_size_t)63);
-    struct pc_intersect_args args; /* RTCOccludedArguments has the same fields */
-    long i0, k;
-    int w;
+    struct pc_packet packet;
+    float* pk;
+    int* valid;
+    long i0;
+    int k, w;
 
     if (n < 0) return -1;
-    {
-        char* a = (char*)&args;
-        for (k = 0; k < (long)sizeof args; k++) a[k] = 0;
-    }
-    args.flags = query_flags;
-    args.feature_mask = 0xFFFFFFFFu;
-    for (k = 0; k < PC_WORDS * 16; k++) pku[k] = 0;
-    for (k = 0; k < 16; k++) {
-        pku[W_MASK * 16 + k] = 0xFFFFFFFFu;
-        pku[W_ID * 16 + k] = (unsigned int)k;
-    }
+    packet_init(&packet, query_flags);
+    pk = packet.pk;
+    valid = packet.valid;
     for (i0 = 0; i0 < n; i0 += 16) {
         int lanes = n - i0 < 16 ? (int)(n - i0) : 16;
         for (k = 0; k < 16; k++) {
@@ -294,13 +316,345 @@ long pc_occluded(pc_occluded16_fn occluded16, void* scene, long n, const float* 
             pk[W_TFAR * 16 + k] = tfar[i];
             valid[k] = k < lanes ? -1 : 0;
         }
-        occluded16(valid, scene, pk, &args);
-        /* Embree sets tfar to -inf on an occluded ray */
-        for (k = 0; k < lanes; k++) {
-            union pc_bits b;
-            b.f = pk[W_TFAR * 16 + k];
-            blocked[i0 + k] = b.u == 0xFF800000u;
-        }
+        occluded16(valid, scene, pk, &packet.args);
+        for (k = 0; k < lanes; k++) blocked[i0 + k] = (unsigned char)lane_blocked(&packet, k);
     }
     return n;
+}
+
+/* ---- Shadow rays aimed from the hit buffer (phongcast.shadows; docs/lighting.md) ---------
+ *
+ * Every float operation below is phongcast.shadows' NumPy rule in float32, in NumPy's order
+ * (reference.hit_surface, incident_light, shadows.offset_ray_origin, _rays_to): a ray is
+ * aimed where that rule aims one, from the same origin, with the same direction and length.
+ * The arithmetic runs over a chunk's pixels as plain loops over arrays without branches, which
+ * the compiler vectorizes; rays are then gathered 16 to a packet. */
+
+#define PC_LIGHT_DIRECTIONAL 0
+#define PC_LIGHT_POINT 1
+#define PC_LIGHT_SPOT 2
+
+/* Pixels whose surfaces are rebuilt at a time, before every light's rays are aimed from
+ * them: PC_CHUNK_ROWS rows (the tile's) by PC_CHUNK_COLUMNS columns, taken tile by tile, so
+ * that the rays of one packet leave a few neighbouring pixels. */
+#define PC_CHUNK_ROWS 4
+#define PC_CHUNK_COLUMNS 64
+#define PC_CHUNK (PC_CHUNK_ROWS * PC_CHUNK_COLUMNS)
+
+/* shadows.py's constants: Wachter and Binder's ORIGIN, FLOAT_SCALE, INT_SCALE; the
+ * triangle's TRIANGLE_SCALE; keep = 1 - SHORT_OF_LIGHT; model.DISTANCE_FLOOR. */
+struct pc_shadow_rule {
+    float origin;
+    float float_scale;
+    float int_scale;
+    float triangle_scale;
+    float keep;
+    float distance_floor;
+};
+
+/* One shadow-casting light, its fields rounded to float32 as shadows.py rounds the light
+ * table's row; its visibility bit is `bit` of word `word` of each pixel (visibility.py);
+ * slack shortens a ray to a point or spot light (shadows.py's _slack). */
+struct pc_light {
+    int kind;
+    unsigned int word;
+    unsigned int bit;
+    float position[3];
+    float direction[3];
+    float intensity;
+    float inv_range;
+    float cos_outer;
+    float inv_cone_width;
+    float slack;
+};
+
+/* The geometry (float32 positions and unit vertex normals V x 3, int32 faces F x 3) and the
+ * hit buffer (prim, u, v of width x height pixels, row-major). */
+struct pc_shadow_scene {
+    const float* positions;
+    const float* normals;
+    const int* faces;
+    const int* prim;
+    const float* u;
+    const float* v;
+    int width;
+    int height;
+};
+
+/* The hit pixels of a chunk, structure of arrays: position, unit shading normal turned to
+ * the viewer, unit geometric normal, the ray origins in front of and behind the triangle.
+ * (e and n hold the edges' span and the blended vertex normals while they are rebuilt.) */
+struct pc_chunk {
+    int count;
+    long pixel[PC_CHUNK];
+    float p[3][PC_CHUNK];
+    float n[3][PC_CHUNK];
+    float ng[3][PC_CHUNK];
+    float front[3][PC_CHUNK];
+    float back[3][PC_CHUNK];
+    float span[PC_CHUNK];
+};
+
+/* One light's rays from a chunk's pixels: needed or not, origin, direction, length. */
+struct pc_aimed {
+    int need[PC_CHUNK];
+    float origin[3][PC_CHUNK];
+    float l[3][PC_CHUNK];
+    float tfar[PC_CHUNK];
+};
+
+static float clamp01(float x) { return x < 0.0f ? 0.0f : (x > 1.0f ? 1.0f : x); }
+
+/* Wachter and Binder's offset of one float32 coordinate p along the normal's component n,
+ * then `step` (TRIANGLE_SCALE times the triangle's span) more along it
+ * (shadows.offset_ray_origin). */
+static float offset_coordinate(const struct pc_shadow_rule* rule, float p, float n, float step) {
+    union pc_bits b;
+    int steps = (int)(rule->int_scale * n);
+    float near_zero = p + rule->float_scale * n;
+    b.f = p;
+    /* a negative float's magnitude grows with its bits: towards +n means fewer bits */
+    b.u = (unsigned int)((int)b.u + (p < 0.0f ? -steps : steps));
+    return (__builtin_fabsf(p) < rule->origin ? near_zero : b.f) + n * step;
+}
+
+/* The origins of n points p along unit normals (n x 3 each) by shadows.offset_ray_origin's
+ * rule, with the triangle term where span (n) is given: lets the Python side check this
+ * arithmetic against its own bit for bit. */
+void pc_offset_origins(const struct pc_shadow_rule* rule, long n, const float* p,
+                       const float* normals, const float* span, float* out) {
+    long i;
+    int c;
+    for (i = 0; i < n; i++)
+        for (c = 0; c < 3; c++) {
+            float o = offset_coordinate(rule, p[3 * i + c], normals[3 * i + c], 0.0f);
+            /* without a span, no triangle term at all (not even + 0, which turns -0 into 0) */
+            out[3 * i + c] = span ? o + normals[3 * i + c] * (rule->triangle_scale * span[i]) : o;
+        }
+}
+
+/* The hit pixels of rows [row0, row1) and columns [col0, col1), tile by tile, with what
+ * their triangles give before any division: the position from the barycentrics, the
+ * unnormalized geometric normal e1 x e2, the triangle's span, the blended vertex normals
+ * (reference.hit_surface in float32). */
+static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, int col0,
+                         int col1, struct pc_chunk* c) {
+    int tx, r, x, i, j = 0;
+    for (tx = col0; tx < col1; tx += 4)
+        for (r = row0; r < row1; r++)
+            for (x = tx; x < tx + 4 && x < col1; x++) {
+                long pixel = (long)r * s->width + x;
+                int prim = s->prim[pixel];
+                const int* f;
+                const float *p0, *p1, *p2, *n0, *n1, *n2;
+                float u, v, w, e1[3], e2[3], span = 0.0f;
+                if (prim < 0) continue;
+                f = s->faces + 3L * prim;
+                p0 = s->positions + 3L * f[0];
+                p1 = s->positions + 3L * f[1];
+                p2 = s->positions + 3L * f[2];
+                n0 = s->normals + 3L * f[0];
+                n1 = s->normals + 3L * f[1];
+                n2 = s->normals + 3L * f[2];
+                u = s->u[pixel];
+                v = s->v[pixel];
+                w = (1.0f - u) - v;
+                for (i = 0; i < 3; i++) {
+                    float a, b;
+                    e1[i] = p1[i] - p0[i];
+                    e2[i] = p2[i] - p0[i];
+                    a = __builtin_fabsf(e1[i]);
+                    b = __builtin_fabsf(e2[i]);
+                    a = a > b ? a : b;
+                    span = span > a ? span : a;
+                    c->p[i][j] = (w * p0[i] + u * p1[i]) + v * p2[i];
+                    c->n[i][j] = (w * n0[i] + u * n1[i]) + v * n2[i];
+                }
+                c->ng[0][j] = e1[1] * e2[2] - e1[2] * e2[1]; /* np.cross's order */
+                c->ng[1][j] = e1[2] * e2[0] - e1[0] * e2[2];
+                c->ng[2][j] = e1[0] * e2[1] - e1[1] * e2[0];
+                c->span[j] = span;
+                c->pixel[j++] = pixel;
+            }
+    c->count = j;
+}
+
+/* The rest of the surface, the divisions: the shading normal normalized (the geometric one
+ * where the vertex normals cancel) and turned to the viewer, the geometric normal
+ * normalized, the two origins (reference.normalize, interpolate_normal, face_forward;
+ * shadows.offset_ray_origin). */
+static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) {
+    int j;
+    for (j = 0; j < c->count; j++) {
+        float px = c->p[0][j], py = c->p[1][j], pz = c->p[2][j];
+        float gx = c->ng[0][j], gy = c->ng[1][j], gz = c->ng[2][j];
+        float nx = c->n[0][j], ny = c->n[1][j], nz = c->n[2][j];
+        float view_length = __builtin_sqrtf((px * px + py * py) + pz * pz);
+        float g = __builtin_sqrtf((gx * gx + gy * gy) + gz * gz);
+        float length = __builtin_sqrtf((nx * nx + ny * ny) + nz * nz);
+        float vx, vy, vz, ux, uy, uz, flip, step;
+        int cancelled = length <= 0.0f;
+        /* the unit view vector -p / |p| (the eye is the origin), 0 for a zero vector */
+        vx = view_length > 0.0f ? -px / view_length : 0.0f;
+        vy = view_length > 0.0f ? -py / view_length : 0.0f;
+        vz = view_length > 0.0f ? -pz / view_length : 0.0f;
+        /* the unit geometric normal, 0 for a degenerate triangle */
+        ux = g > 0.0f ? gx / g : 0.0f;
+        uy = g > 0.0f ? gy / g : 0.0f;
+        uz = g > 0.0f ? gz / g : 0.0f;
+        /* two-sided: the shading normal turned to the viewer as the raw normal says */
+        flip = (gx * vx + gy * vy) + gz * vz < 0.0f ? -1.0f : 1.0f;
+        c->n[0][j] = flip * (cancelled ? ux : nx / length);
+        c->n[1][j] = flip * (cancelled ? uy : ny / length);
+        c->n[2][j] = flip * (cancelled ? uz : nz / length);
+        c->ng[0][j] = ux;
+        c->ng[1][j] = uy;
+        c->ng[2][j] = uz;
+        step = rule->triangle_scale * c->span[j];
+        c->front[0][j] = offset_coordinate(rule, px, ux, step);
+        c->front[1][j] = offset_coordinate(rule, py, uy, step);
+        c->front[2][j] = offset_coordinate(rule, pz, uz, step);
+        c->back[0][j] = offset_coordinate(rule, px, -ux, step);
+        c->back[1][j] = offset_coordinate(rule, py, -uy, step);
+        c->back[2][j] = offset_coordinate(rule, pz, -uz, step);
+    }
+}
+
+/* Where the light adds anything (att > 0 and n.l > 0: reference.incident_light in
+ * float32), the ray towards it: from the origin on the side of the triangle's plane the
+ * light is on, along l, to infinity or to just short of the light (shadows._rays_to). */
+static void aim(const struct pc_light* light, const struct pc_shadow_rule* rule,
+                const struct pc_chunk* c, struct pc_aimed* a) {
+    const float lx = light->position[0], ly = light->position[1], lz = light->position[2];
+    const float dx = light->direction[0], dy = light->direction[1], dz = light->direction[2];
+    union pc_bits inf;
+    int j;
+    inf.u = 0x7F800000u;
+    if (light->kind == PC_LIGHT_DIRECTIONAL) {
+        for (j = 0; j < c->count; j++) {
+            float n_dot_l = (c->n[0][j] * -dx + c->n[1][j] * -dy) + c->n[2][j] * -dz;
+            int back = (c->ng[0][j] * -dx + c->ng[1][j] * -dy) + c->ng[2][j] * -dz < 0.0f;
+            a->need[j] = light->intensity > 0.0f && n_dot_l > 0.0f;
+            a->origin[0][j] = back ? c->back[0][j] : c->front[0][j];
+            a->origin[1][j] = back ? c->back[1][j] : c->front[1][j];
+            a->origin[2][j] = back ? c->back[2][j] : c->front[2][j];
+            a->l[0][j] = -dx;
+            a->l[1][j] = -dy;
+            a->l[2][j] = -dz;
+            a->tfar[j] = inf.f;
+        }
+        return;
+    }
+    for (j = 0; j < c->count; j++) {
+        float tx = lx - c->p[0][j], ty = ly - c->p[1][j], tz = lz - c->p[2][j];
+        float d = __builtin_sqrtf((tx * tx + ty * ty) + tz * tz);
+        float x, y, z, q, window, att, cone, n_dot_l, ox, oy, oz, t;
+        int back;
+        d = d < rule->distance_floor ? rule->distance_floor : d;
+        x = tx / d;
+        y = ty / d;
+        z = tz / d;
+        q = d * light->inv_range;
+        window = clamp01(1.0f - (q * q) * (q * q));
+        att = (light->intensity * (window * window)) * (1.0f / (d * d));
+        cone = clamp01(((dx * -x + dy * -y) + dz * -z - light->cos_outer) * light->inv_cone_width);
+        att = light->kind == PC_LIGHT_SPOT ? att * (cone * cone) : att;
+        n_dot_l = (c->n[0][j] * x + c->n[1][j] * y) + c->n[2][j] * z;
+        back = (c->ng[0][j] * x + c->ng[1][j] * y) + c->ng[2][j] * z < 0.0f;
+        ox = back ? c->back[0][j] : c->front[0][j];
+        oy = back ? c->back[1][j] : c->front[1][j];
+        oz = back ? c->back[2][j] : c->front[2][j];
+        t = __builtin_sqrtf(((lx - ox) * (lx - ox) + (ly - oy) * (ly - oy)) + (lz - oz) * (lz - oz));
+        t = t * rule->keep - light->slack;
+        a->need[j] = att > 0.0f && n_dot_l > 0.0f;
+        a->origin[0][j] = ox;
+        a->origin[1][j] = oy;
+        a->origin[2][j] = oz;
+        a->l[0][j] = x;
+        a->l[1][j] = y;
+        a->l[2][j] = z;
+        a->tfar[j] = t < 0.0f ? 0.0f : t;
+    }
+}
+
+/* Traces the packet's first `lanes` rays (the rest copies of the first, masked off) and
+ * records them in the visibility of `light`: traced where a ray went, bits cleared where it
+ * was blocked. */
+static void fire(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
+                 const long* pixels, int lanes, const struct pc_light* light, long image,
+                 unsigned int* bits, unsigned int* traced) {
+    unsigned int* word_bits = bits + (long)light->word * image;
+    unsigned int* word_traced = traced + (long)light->word * image;
+    int k, w;
+    for (k = 0; k < 16; k++) {
+        p->valid[k] = k < lanes ? -1 : 0;
+        if (k >= lanes)
+            for (w = 0; w <= W_TFAR; w++) p->pk[w * 16 + k] = p->pk[w * 16];
+    }
+    occluded16(p->valid, scene, p->pk, &p->args);
+    for (k = 0; k < lanes; k++) {
+        word_traced[pixels[k]] |= light->bit;
+        if (lane_blocked(p, k)) word_bits[pixels[k]] &= ~light->bit;
+    }
+}
+
+/* The needed rays of `a`, 16 to a packet in the chunk's order; returns how many. */
+static long trace_aimed(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
+                        const struct pc_chunk* c, const struct pc_aimed* a,
+                        const struct pc_light* light, long image, unsigned int* bits,
+                        unsigned int* traced) {
+    long pixels[16], rays = 0;
+    int j, k, lanes = 0;
+    for (j = 0; j < c->count; j++) {
+        if (!a->need[j]) continue;
+        for (k = 0; k < 3; k++) {
+            p->pk[(W_ORG_X + k) * 16 + lanes] = a->origin[k][j];
+            p->pk[(W_DIR_X + k) * 16 + lanes] = a->l[k][j];
+        }
+        p->pk[W_TFAR * 16 + lanes] = a->tfar[j];
+        pixels[lanes++] = c->pixel[j];
+        if (lanes == 16) {
+            fire(occluded16, scene, p, pixels, lanes, light, image, bits, traced);
+            rays += lanes;
+            lanes = 0;
+        }
+    }
+    if (lanes) fire(occluded16, scene, p, pixels, lanes, light, image, bits, traced);
+    return rays + lanes;
+}
+
+/* The occlusion rays of `count` lights at every hit pixel they could light, into the
+ * visibility planes bits and traced (words x width * height uint32 each, as visibility.py
+ * lays them out; bits start at 1, traced at 0). The rows come in bands of band_rows from
+ * *next_row on, shared by the threads calling this at once, as in pc_trace_primary; a
+ * chunk's surfaces are rebuilt once for all lights. query_flags as in pc_occluded. Returns
+ * the number of rays traced, or a negative number on bad arguments. */
+long pc_trace_shadows(pc_occluded16_fn occluded16, void* scene, const struct pc_shadow_scene* s,
+                      const struct pc_light* lights, int count, const struct pc_shadow_rule* rule,
+                      int* next_row, int band_rows, unsigned int query_flags, unsigned int* bits,
+                      unsigned int* traced) {
+    struct pc_packet packet;
+    struct pc_chunk chunk;
+    struct pc_aimed aimed;
+    long image = (long)s->width * s->height, rays = 0;
+    int band0, band1, row0, col0, i;
+
+    if (count < 0 || s->width <= 0 || s->height <= 0 || band_rows <= 0) return -1;
+    packet_init(&packet, query_flags);
+    while (next_band(next_row, band_rows, s->height, &band0, &band1)) {
+        for (row0 = band0; row0 < band1; row0 += PC_CHUNK_ROWS) {
+            int row1 = row0 + PC_CHUNK_ROWS < band1 ? row0 + PC_CHUNK_ROWS : band1;
+            for (col0 = 0; col0 < s->width; col0 += PC_CHUNK_COLUMNS) {
+                int col1 = col0 + PC_CHUNK_COLUMNS < s->width ? col0 + PC_CHUNK_COLUMNS : s->width;
+                gather_chunk(s, row0, row1, col0, col1, &chunk);
+                finish_chunk(rule, &chunk);
+                for (i = 0; i < count; i++) {
+                    aim(lights + i, rule, &chunk, &aimed);
+                    rays += trace_aimed(occluded16, scene, &packet, &chunk, &aimed, lights + i,
+                                        image, bits, traced);
+                }
+            }
+        }
+    }
+    return rays;
 }

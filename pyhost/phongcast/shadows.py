@@ -17,18 +17,35 @@ roundings, whatever the error of the primary ray's t.)
 
 Rays end just short of a point or spot light (a light sitting on a surface is not blocked
 by it) and go to infinity for a directional light.
+
+With the native packet tracer (embree.packet_tracer) the whole of it runs in the shim,
+pc_trace_shadows: the surfaces rebuilt, the rays aimed and traced, the bits written, on every
+thread, by this module's rule and constants (`shadow_rule`), in float32 in the order of the
+NumPy code below, which is what traces where the shim is unavailable (embreex's loop).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .embree import ShimLight, ShimShadowRule, ShimShadowScene
 from .hits import BAND_ROWS, HitBuffer, Tracer
+from .model import DISTANCE_FLOOR
 from .reference import dot, hit_surface, incident_light, normalize
-from .tables import L_POSITION, ShadingInputs
+from .tables import (
+    L_COS_OUTER,
+    L_DIRECTION,
+    L_INTENSITY,
+    L_INV_CONE_WIDTH,
+    L_INV_RANGE,
+    L_POSITION,
+    LightTable,
+    ShadingInputs,
+)
 from .visibility import Visibility
 
 # Wachter and Binder's constants, for float32 positions
@@ -79,12 +96,39 @@ def _rays_to(row: np.ndarray, kind: str, origins: np.ndarray, l: np.ndarray
         return directions, np.full(len(origins), np.inf, np.float32)
     position = row[L_POSITION:L_POSITION + 3].astype(np.float32)
     to_light = position - origins
-    # In float32 |position - origin| is off by up to an ulp of the light's largest coordinate
-    # (its rounding, and the subtraction's): the ray stops that much shorter again, so that it
-    # never passes the light, however far from the eye the light is.
-    slack = np.float32(4) * np.spacing(np.abs(position).max())
-    tfar = np.sqrt(dot(to_light, to_light)) * np.float32(1 - SHORT_OF_LIGHT) - slack
+    tfar = np.sqrt(dot(to_light, to_light)) * np.float32(1 - SHORT_OF_LIGHT) - _slack(position)
     return directions, np.maximum(tfar, np.float32(0))
+
+
+def _slack(position: np.ndarray) -> np.float32:
+    """In float32 |position - origin| is off by up to an ulp of the light's largest
+    coordinate (its rounding, and the subtraction's): the ray stops that much shorter again,
+    so that it never passes the light, however far from the eye the light is."""
+    return np.float32(4) * np.spacing(np.abs(position).max())
+
+
+def shadow_rule() -> ShimShadowRule:
+    """This module's constants as the shim reads them (read at each call, so that a test
+    changing one changes both paths)."""
+    return ShimShadowRule(origin=ORIGIN, float_scale=FLOAT_SCALE, int_scale=INT_SCALE,
+                          triangle_scale=TRIANGLE_SCALE, keep=1 - SHORT_OF_LIGHT,
+                          distance_floor=DISTANCE_FLOOR)
+
+
+def shim_lights(table: LightTable, shadowed: list[tuple[int, int]]) -> ctypes.Array:
+    """The shadow-casting rows of the light table (`shadowed`: row, slot) as the shim's
+    lights, rounded to float32 as the NumPy path rounds them."""
+    lights = (ShimLight * len(shadowed))()
+    for light, (i, slot) in zip(lights, shadowed, strict=True):
+        row = table.rows[i].astype(np.float32)
+        word, bit = Visibility.word_bit(slot)
+        position = row[L_POSITION:L_POSITION + 3]
+        light.kind, light.word, light.bit = ShimLight.KINDS.index(table.kinds[i]), word, bit
+        light.position[:], light.direction[:] = position, row[L_DIRECTION:L_DIRECTION + 3]
+        light.intensity, light.inv_range = row[L_INTENSITY], row[L_INV_RANGE]
+        light.cos_outer, light.inv_cone_width = row[L_COS_OUTER], row[L_INV_CONE_WIDTH]
+        light.slack = _slack(position)
+    return lights
 
 
 def _dots(vectors: tuple[np.ndarray, ...], l: np.ndarray, kind: str
@@ -102,13 +146,34 @@ def trace_shadows(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
     """The visibility of each shadow-casting light (`slots`, visibility.shadow_slots of the
     light table's rows) at each pixel of `hits`.
 
-    As trace_primary does, the image is cut into bands of rows that threads take in turn
-    (embreex releases the GIL while it traces, NumPy in its larger loops); each band's pixels
-    are written by its thread alone."""
+    As trace_primary does, the image is cut into bands of rows that threads take in turn;
+    each band's pixels are written by its thread alone. With the native tracer the shim's
+    calls take them (embree.PacketTracer.trace_shadows); without, this module's NumPy code
+    does (embreex releases the GIL while it traces, NumPy in its larger loops)."""
     visibility = Visibility.unblocked(slots, hits.pixels)
     shadowed = [(i, slot) for i, slot in enumerate(slots) if slot >= 0]
     if tracer.empty or not shadowed:
         return visibility
+    threads = threads or os.cpu_count() or 1
+    if tracer.native is not None:
+        arrays = (np.ascontiguousarray(hits.prim, np.int32),
+                  *(np.ascontiguousarray(a, np.float32) for a in (hits.u, hits.v)))
+        normals = np.ascontiguousarray(inputs.geometry.normals, np.float32)
+        tracer.packets.trace_shadows(
+            tracer.native, normals,
+            ShimShadowScene(prim=arrays[0].ctypes.data, u=arrays[1].ctypes.data,
+                            v=arrays[2].ctypes.data, width=hits.width, height=hits.height),
+            shim_lights(inputs.lights, shadowed), shadow_rule(), visibility.bits,
+            visibility.traced, threads)
+    else:
+        _trace_numpy(tracer, hits, inputs, shadowed, visibility, threads, band_rows)
+    return visibility
+
+
+def _trace_numpy(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
+                 shadowed: list[tuple[int, int]], visibility: Visibility, threads: int,
+                 band_rows: int) -> None:
+    """trace_shadows through embreex, into `visibility`."""
     table = inputs.lights
     width = hits.width
 
@@ -141,6 +206,5 @@ def trace_shadows(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
             visibility.traced[word, pixels] |= bit
             visibility.bits[word, pixels[blocked]] &= ~bit
 
-    with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(threads) as pool:
         list(pool.map(trace_band, range(0, hits.height, band_rows)))
-    return visibility
