@@ -12,7 +12,9 @@ time per light over the primary trace time; `per_ray_vs_trace` the shadow time p
 the primary trace time per pixel (the issue's measure: a ray towards a light costs no more
 than a primary ray); `marginal_vs_trace` the cost of one light more (the slope from the
 previous light count) over the primary trace, which leaves out what a render with shadows pays
-once whatever its lights (each hit's surface rebuilt, its two offset origins). `shade_s` and
+once whatever its lights (each hit's surface rebuilt, its two offset origins). `trace_cores`
+and `shadows_cores`: the CPU time of the process over the wall time of the same calls, the
+cores each pass kept busy (about 1 with --cpu, up to 2 on two cores). `shade_s` and
 `shade_shadows_s` time the OpenCL fast kernel (every layer) on the same hits without shadows
 and with the visibility (SHADOWS=1), in wall time on PoCL's threads. --quick: a small image
 and meshes of 5,120 and 327,680 triangles, a few seconds. --cpu: both traces on one thread, in
@@ -80,22 +82,23 @@ def shadow_scene(mesh: Mesh, lights: int, size: tuple[int, int]) -> Scene:
                  lights=mixed_lights(lights))
 
 
-def cpu_seconds(fn: Callable[[], object], repeats: int) -> float:
-    """The median CPU time of the process over `repeats` calls after one: on a machine shared
-    with other work, what the call itself costs (run on one thread)."""
+def clocks(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """The medians of the wall time and of the process's CPU time over the same `repeats`
+    calls after one. On a machine shared with other work the CPU time of a call on one
+    thread is what the call itself costs, steadier than its wall time."""
     fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        start = time.process_time()
+        start, start_cpu = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.process_time() - start)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
-    """cpu: both traces on one thread, timed in CPU seconds (cpu_seconds)."""
+    """cpu: both traces on one thread, timed in CPU seconds (clocks)."""
     threads = 1 if cpu else os.cpu_count() or 1
-    timed = cpu_seconds if cpu else median_seconds
     rows = []
     for subdivisions in plan.subdivisions:
         mesh = bumpy_sphere(subdivisions)
@@ -103,14 +106,17 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
         geometry = build_geometry(scene)
         tracer = Tracer(geometry)
         frame = CameraFrame.from_camera(scene.camera, *plan.size)
-        traced = timed(partial(trace_primary, tracer, frame, threads), plan.repeats)
+        trace_wall, trace_cpu = clocks(partial(trace_primary, tracer, frame, threads),
+                                       plan.repeats)
+        traced = trace_cpu if cpu else trace_wall
         hits = trace_primary(tracer, frame)
         previous: tuple[int, float] | None = None
         for count in plan.lights:
             inputs = shading_inputs(scene.with_lights(mixed_lights(count)), geometry)
             slots = shadow_slots_of(scene, inputs)
-            seconds = timed(partial(trace_shadows, tracer, hits, inputs, slots, threads),
-                            plan.repeats)
+            wall, cpu_s = clocks(partial(trace_shadows, tracer, hits, inputs, slots, threads),
+                                 plan.repeats)
+            seconds = cpu_s if cpu else wall
             visibility = trace_shadows(tracer, hits, inputs, slots)
             rays = visibility.rays()
             # the cost of one light more: the slope from the previous count, which leaves out
@@ -132,21 +138,24 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
                 "rays_per_pixel": rays / hits.pixels,
                 "per_light_vs_trace": seconds / count / traced,
                 "per_ray_vs_trace": (seconds / rays) / (traced / hits.pixels) if rays else None,
-                "marginal_vs_trace": marginal, "shade_s": plain, "shade_shadows_s": shaded})
+                "marginal_vs_trace": marginal, "trace_cores": trace_cpu / trace_wall,
+                "shadows_cores": cpu_s / wall, "shade_s": plain, "shade_shadows_s": shaded})
     return rows
 
 
 def table(rows: list[dict]) -> str:
     lines = [f"{'triangles':>10} {'lights':>6} {'trace s':>8} {'shadows s':>9} "
              f"{'px traced':>9} {'rays/px':>7} {'/light vs trace':>15} {'/ray vs trace':>13} "
-             f"{'+1 light':>8} {'shade ms':>8} {'+shadows':>8}"]
+             f"{'+1 light':>8} {'cores':>9} {'shade ms':>8} {'+shadows':>8}"]
     for r in rows:
         per_ray = f"{r['per_ray_vs_trace']:.2f}" if r["per_ray_vs_trace"] else "-"
         marginal = f"{r['marginal_vs_trace']:.2f}" if r["marginal_vs_trace"] else "-"
         lines.append(f"{r['triangles']:>10} {r['lights']:>6} {r['trace_s']:>8.3f} "
                      f"{r['shadows_s']:>9.3f} {r['pixels_traced']:>9.1%} "
                      f"{r['rays_per_pixel']:>7.2f} {r['per_light_vs_trace']:>15.2f} "
-                     f"{per_ray:>13} {marginal:>8} {r['shade_s'] * 1e3:>8.1f} "
+                     f"{per_ray:>13} {marginal:>8} "
+                     f"{r['trace_cores']:>4.2f}/{r['shadows_cores']:<4.2f} "
+                     f"{r['shade_s'] * 1e3:>8.1f} "
                      f"{r['shade_shadows_s'] * 1e3:>8.1f}")
     return "\n".join(lines)
 

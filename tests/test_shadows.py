@@ -2,6 +2,10 @@
 hand from the pinhole and the shapes, independent of the tracer; no acne far from the origin
 or under grazing light; and both shaders with the same visibility, within the contract.
 
+The closed-form tests run on both paths (the `path` fixture): the shim's pc_trace_shadows and
+shadows.py's NumPy code with embreex, which traces where the shim is unavailable; the two give
+the same bits on the same hits.
+
 The floor is the plane y = 0, the first object (its two triangles are primitives 0 and 1).
 Each pixel's floor point comes from the camera's own formula (camera.py's docstring: the
 direction forward + x right + y up through the pixel centre), intersected with y = 0 in
@@ -19,9 +23,10 @@ import numpy as np
 import pytest
 
 import phongcast
-from phongcast import Camera, Light, Material, Scene, SceneObject, shadows
+from phongcast import Camera, Light, Material, Scene, SceneObject, embree, hits, shadows
 from phongcast.accuracy import contract_error, contract_floor, tolerance
-from phongcast.geometry import rotation_matrix
+from phongcast.geometry import build_geometry, rotation_matrix
+from phongcast.hits import Tracer, trace_primary
 from phongcast.layers import Layers
 from phongcast.opencl import KernelConfig
 from phongcast.pipeline import opencl_shader, shadow_slots_of
@@ -29,6 +34,17 @@ from phongcast.tables import shading_inputs
 from phongcast.visibility import Visibility
 
 SIZE = 160  # image side, pixels
+
+
+@pytest.fixture(params=["shim", "numpy"])
+def path(request, monkeypatch) -> str:
+    """Renders in the test trace their shadows in the shim, or with shadows.py's NumPy code
+    and embreex (tracers built without the packet tracer, as where it is unavailable)."""
+    if request.param == "numpy":
+        monkeypatch.setattr(hits, "packet_tracer", lambda: None)
+    else:
+        assert embree.packet_tracer() is not None
+    return request.param
 
 
 def floor_points(camera: Camera, width: int, height: int) -> np.ndarray:
@@ -112,7 +128,7 @@ def sphere_scene(light: Light, camera: Camera | None = None) -> Scene:
                  lights=(light,))
 
 
-def test_sphere_under_a_directional_light_casts_its_projected_ellipse():
+def test_sphere_under_a_directional_light_casts_its_projected_ellipse(path):
     d = np.array([0.5, -1.0, 0.3])
     d /= np.linalg.norm(d)  # the way the light travels
     result = render(sphere_scene(Light(kind="directional", direction=tuple(d))))
@@ -128,7 +144,7 @@ def test_sphere_under_a_directional_light_casts_its_projected_ellipse():
     check_shadow(result, inside)
 
 
-def test_sphere_under_a_point_light_casts_a_disc_of_similar_triangles():
+def test_sphere_under_a_point_light_casts_a_disc_of_similar_triangles(path):
     height = 4.0  # the light, straight above the sphere's centre
     light = (CENTRE[0], height, CENTRE[2])
     result = render(sphere_scene(Light(kind="point", position=light, intensity=16.0)))
@@ -143,7 +159,7 @@ def test_sphere_under_a_point_light_casts_a_disc_of_similar_triangles():
 
 # ---- a cube resting on the floor -------------------------------------------------------------
 
-def test_cube_resting_on_the_floor_leaks_no_light_under_its_edges():
+def test_cube_resting_on_the_floor_leaks_no_light_under_its_edges(path):
     """A low light from behind the cube throws its shadow towards the camera: the floor
     pixels right against the cube's near bottom edges are deep in the shadow, judged without
     the one-pixel margin (their neighbours across the edge see the cube, whose floor point
@@ -184,11 +200,9 @@ def test_cube_resting_on_the_floor_leaks_no_light_under_its_edges():
 
 # ---- no acne --------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("distance", [10.0, 1e5])
-def test_no_acne_under_grazing_light_near_and_far_from_the_origin(distance):
+def grazing_scene(distance: float) -> Scene:
     """A tilted floor alone, `distance` from the camera, under lights 1 and 0.05 degrees above
-    it: nothing can block them, so every pixel the floor shows must be reached. (Float32
-    positions 1e5 from the eye are 0.008 apart: the origins' offset must scale with them.)"""
+    it."""
     tilt = (4.0, 0.0, 7.0)
     scale = distance / 10
     normal = rotation_matrix(tilt) @ [0.0, 1.0, 0.0]
@@ -197,12 +211,19 @@ def test_no_acne_under_grazing_light_near_and_far_from_the_origin(distance):
     lights = tuple(Light(kind="directional", direction=tuple(
         -(math.sin(math.radians(e)) * normal + math.cos(math.radians(e)) * tangent)))
         for e in (1.0, 0.05))
-    scene = Scene(camera=Camera(position=(0.0, 4.0 * scale, 9.0 * scale), look_at=(0, 0, 0),
-                                fov=40.0),
-                  width=SIZE, height=SIZE, materials=MATERIALS, shadows=True,
-                  objects=(replace(floor_object(30.0 * scale), rotate=tilt),),
-                  lights=lights)
-    result = render(scene)
+    return Scene(camera=Camera(position=(0.0, 4.0 * scale, 9.0 * scale), look_at=(0, 0, 0),
+                               fov=40.0),
+                 width=SIZE, height=SIZE, materials=MATERIALS, shadows=True,
+                 objects=(replace(floor_object(30.0 * scale), rotate=tilt),),
+                 lights=lights)
+
+
+@pytest.mark.parametrize("distance", [10.0, 1e5])
+def test_no_acne_under_grazing_light_near_and_far_from_the_origin(path, distance):
+    """Nothing can block the lights of grazing_scene, so every pixel the floor shows must be
+    reached. (Float32 positions 1e5 from the eye are 0.008 apart: the origins' offset must
+    scale with them.)"""
+    result = render(grazing_scene(distance))
     seen = floor_seen(result)
     assert seen.sum() > SIZE * SIZE / 2
     assert result.visibility.pixels_traced() == seen.sum()  # both lights light every pixel
@@ -211,12 +232,13 @@ def test_no_acne_under_grazing_light_near_and_far_from_the_origin(distance):
         assert not acne.any(), f"light {slot}: {acne.sum()} pixels blocked by their own floor"
 
 
-def test_without_the_offset_the_far_floor_has_acne(monkeypatch):
+def test_without_the_offset_the_far_floor_has_acne(path, monkeypatch):
     """The test above has teeth: rays that start on the float32 hit point itself are blocked
-    by their own triangle on many pixels of the far floor."""
-    monkeypatch.setattr(shadows, "offset_ray_origin", lambda p, n, span: p)
+    by their own triangle on many pixels of the far floor (both paths read the constants)."""
+    for name in ("INT_SCALE", "FLOAT_SCALE", "TRIANGLE_SCALE"):
+        monkeypatch.setattr(shadows, name, 0.0)
     with pytest.raises(AssertionError, match="blocked by their own floor"):
-        test_no_acne_under_grazing_light_near_and_far_from_the_origin(1e5)
+        test_no_acne_under_grazing_light_near_and_far_from_the_origin(path, 1e5)
 
 
 # ---- the same visibility in both shaders ---------------------------------------------------
@@ -344,26 +366,36 @@ def steps_towards(x: float, k: int, up: bool) -> np.float32:
     return value
 
 
-def test_offset_moves_each_coordinate_its_share_of_256_ulps_towards_the_normal():
+def shim_offset(p: np.ndarray, n: np.ndarray, span: np.ndarray | None = None) -> np.ndarray:
+    return embree.packet_tracer().offset_origins(shadows.shadow_rule(), p, n, span)
+
+
+@pytest.mark.parametrize("offset", [shadows.offset_ray_origin, shim_offset],
+                         ids=["numpy", "shim"])
+def test_offset_moves_each_coordinate_its_share_of_256_ulps_towards_the_normal(offset):
     """Wachter and Binder: 256 n_i ulps (truncated) away from 0 or towards it as n_i says;
     below 1/32 a step of n_i / 65536 instead."""
     p = np.array([[1.0, -2.0, 1e-3], [-3e5, 7.5, -0.02]], np.float32)
     n = np.array([[0.6, 0.8, 0.0], [0.0, -0.6, 0.8]], np.float32)
-    got = shadows.offset_ray_origin(p, n)
+    got = offset(p, n)
     want = [[steps_towards(1.0, 153, True), steps_towards(-2.0, 204, True), np.float32(1e-3)],
             [np.float32(-3e5), steps_towards(7.5, 153, False),
              np.float32(-0.02) + np.float32(0.8 / 65536)]]
     np.testing.assert_array_equal(got, np.array(want, np.float32))
 
 
-def test_more_than_32_casting_lights_take_a_second_word():
-    """34 shadow-casting lights: slots 32 and 33 are bits 0 and 1 of each pixel's second
-    word, in the reference and the kernel alike."""
-    base = mixed_scene()
+def many_lights_scene() -> Scene:
+    """mixed_scene under 34 shadow-casting directional lights."""
     lights = tuple(Light(kind="directional", intensity=0.05,
                          direction=(math.cos(a), -1.5, math.sin(a)))
                    for a in np.linspace(0, 2 * math.pi, 34, endpoint=False))
-    scene = base.with_lights(lights)
+    return mixed_scene().with_lights(lights)
+
+
+def test_more_than_32_casting_lights_take_a_second_word():
+    """34 shadow-casting lights: slots 32 and 33 are bits 0 and 1 of each pixel's second
+    word, in the reference and the kernel alike."""
+    scene = many_lights_scene()
     want = phongcast.render(scene, backend="numpy", layers=("beauty", "diffuse"))
     got = phongcast.render(scene, precision="accurate", layers=("beauty", "diffuse"))
     assert want.visibility.bits.shape[0] == 2
@@ -379,7 +411,7 @@ def test_more_than_32_casting_lights_take_a_second_word():
     assert (local.layers.beauty[..., 0] > want.layers.beauty[..., 0] + 1e-3).sum() > 100
 
 
-def test_two_sided_floor_seen_from_below():
+def test_two_sided_floor_seen_from_below(path):
     """The floor seen from below is lit as a front (its normal turned to the viewer): a light
     below reaches every pixel, the sphere above being on the floor's other side; a light above
     lights no pixel of it (n.l < 0 after the turn), so no ray is traced towards it."""
@@ -417,7 +449,7 @@ def big_floor_scene(size: float) -> Scene:
 
 
 @pytest.mark.parametrize("size", [1e3, 1e4, 1e6])
-def test_no_acne_on_triangles_far_larger_than_their_distance(size):
+def test_no_acne_on_triangles_far_larger_than_their_distance(path, size):
     """Embree's intersection rounds in proportion to the triangle's size: the origin's offset
     covers it (shadows.TRIANGLE_SCALE), where the hit position's magnitude, 1, would not."""
     result = render(big_floor_scene(size))
@@ -426,28 +458,31 @@ def test_no_acne_on_triangles_far_larger_than_their_distance(size):
     assert not (seen & ~reaches(result)).any()
 
 
-def test_without_the_triangle_term_large_triangles_have_acne(monkeypatch):
-    offset = shadows.offset_ray_origin
-    monkeypatch.setattr(shadows, "offset_ray_origin", lambda p, n, span: offset(p, n))
+def test_without_the_triangle_term_large_triangles_have_acne(path, monkeypatch):
+    monkeypatch.setattr(shadows, "TRIANGLE_SCALE", 0.0)
     result = render(big_floor_scene(1e4))
     assert (floor_seen(result) & ~reaches(result)).sum() > 100
 
 
-def test_rays_end_at_a_point_light():
-    """A sphere just beyond a point light (above it) blocks nothing on the floor below, and a
-    wall the light sits on blocks nothing in front of it: rays stop short of the light. The
-    wall itself, the light in its plane (n.l = 0 but for the float32 rounding of its points:
-    some get rays, along the wall), is not blocked either."""
+def point_light_scene() -> Scene:
+    """A floor, a wall with a point light in its plane, a sphere just above another."""
     wall = SceneObject(shape="plane", shape_params={"size": 12.0}, rotate=(90.0, 0.0, 0.0),
                        translate=(0.0, 0.0, -1.0), material="thing")  # normal +z, at z = -1
     beyond = SceneObject(shape="sphere", material="thing", translate=(0.0, 2.6, -0.2),
                          shape_params={"radius": 0.5, "subdivisions": 3})
-    scene = Scene(camera=Camera(position=(0.0, 3.0, 5.0), look_at=(0.0, 0.5, 0.0), fov=60.0),
-                  width=96, height=96, materials=MATERIALS, shadows=True,
-                  objects=(floor_object(), wall, beyond),
-                  lights=(Light(kind="point", position=(0.0, 2.0, -0.2), intensity=10.0),
-                          Light(kind="point", position=(1.0, 1.0, -1.0), intensity=10.0)))
-    result = render(scene)
+    return Scene(camera=Camera(position=(0.0, 3.0, 5.0), look_at=(0.0, 0.5, 0.0), fov=60.0),
+                 width=96, height=96, materials=MATERIALS, shadows=True,
+                 objects=(floor_object(), wall, beyond),
+                 lights=(Light(kind="point", position=(0.0, 2.0, -0.2), intensity=10.0),
+                         Light(kind="point", position=(1.0, 1.0, -1.0), intensity=10.0)))
+
+
+def test_rays_end_at_a_point_light(path):
+    """A sphere just beyond a point light (above it) blocks nothing on the floor below, and a
+    wall the light sits on blocks nothing in front of it: rays stop short of the light. The
+    wall itself, the light in its plane (n.l = 0 but for the float32 rounding of its points:
+    some get rays, along the wall), is not blocked either."""
+    result = render(point_light_scene())
     seen = floor_seen(result)
     assert seen.sum() > 2000
     assert reaches(result, 0)[seen].all() and reaches(result, 1)[seen].all()
@@ -456,3 +491,71 @@ def test_rays_end_at_a_point_light():
     on_wall = (prim >= 2) & (prim < 4)
     assert on_wall.sum() > 500
     assert reaches(result, 1)[on_wall].all()
+
+
+def test_the_shims_offset_is_shadows_offset_bit_for_bit():
+    """Both paths' origins, triangle term included, on points of every magnitude and sign
+    (below 1/32, where the step is absolute, and 0 and -0 among them) along random normals."""
+    rng = np.random.default_rng(16)
+    k = 4000
+    magnitude = 10.0 ** rng.uniform(-6, 6, (k, 3))
+    p = (magnitude * rng.choice([-1.0, 1.0], (k, 3))).astype(np.float32)
+    p[:8] = [[0.0, -0.0, 1 / 32], [-1 / 32, 0.031, -0.0]] * 4
+    n = rng.normal(size=(k, 3))
+    n = (n / np.linalg.norm(n, axis=1)[:, None]).astype(np.float32)
+    span = (10.0 ** rng.uniform(-4, 6, k)).astype(np.float32)
+    for spans in (None, span):
+        want = shadows.offset_ray_origin(p, n, spans)
+        got = shim_offset(p, n, spans)
+        np.testing.assert_array_equal(got.view(np.uint32), want.view(np.uint32))
+    assert (shim_offset(p, n, span) != shim_offset(p, n)).sum() > k  # the term is there
+
+
+def both_paths(scene: Scene, monkeypatch, threads: int = 2):
+    """The visibility of the scene's primary hits (the shim's) traced by each path."""
+    geometry = build_geometry(scene)
+    frame = phongcast.camera.CameraFrame.from_camera(scene.camera, scene.width, scene.height)
+    native = Tracer(geometry)
+    assert native.native is not None
+    primary = trace_primary(native, frame)
+    inputs = shading_inputs(scene, geometry)
+    slots = shadow_slots_of(scene, inputs)
+    ours = shadows.trace_shadows(native, primary, inputs, slots, threads)
+    with monkeypatch.context() as m:
+        m.setattr(hits, "packet_tracer", lambda: None)
+        loop = Tracer(geometry)
+    assert loop.native is None
+    return ours, shadows.trace_shadows(loop, primary, inputs, slots, threads)
+
+
+@pytest.mark.parametrize("scene", ["mixed", "point light in a wall", "34 lights", "far floor"])
+def test_the_shim_and_numpy_trace_the_same_rays_and_bits(monkeypatch, scene):
+    """The same rule: the same rays (`traced`) and the same answers (`bits`), on a scene of
+    every light kind, one whose wall has n.l = 0 but for float32 rounding (where only the
+    same arithmetic decides alike), two visibility words, and a floor 1e5 from the eye."""
+    if scene == "mixed":
+        chosen = mixed_scene()
+    elif scene == "point light in a wall":
+        chosen = point_light_scene()
+    elif scene == "34 lights":
+        chosen = many_lights_scene()
+    else:
+        chosen = grazing_scene(1e5)
+    ours, theirs = both_paths(chosen, monkeypatch)
+    assert ours.rays() > 1000 and (ours.traced & ~ours.bits).any() == (scene != "far floor")
+    np.testing.assert_array_equal(ours.traced, theirs.traced)
+    np.testing.assert_array_equal(ours.bits, theirs.bits)
+
+
+def test_one_thread_and_two_trace_the_same_shadows(monkeypatch):
+    scene = mixed_scene()
+    geometry = build_geometry(scene)
+    tracer = Tracer(geometry)
+    primary = trace_primary(tracer, phongcast.camera.CameraFrame.from_camera(
+        scene.camera, scene.width, scene.height))
+    inputs = shading_inputs(scene, geometry)
+    slots = shadow_slots_of(scene, inputs)
+    one, two = (shadows.trace_shadows(tracer, primary, inputs, slots, threads)
+                for threads in (1, 2))
+    np.testing.assert_array_equal(one.bits, two.bits)
+    np.testing.assert_array_equal(one.traced, two.traced)
