@@ -66,7 +66,8 @@ class Tracer:
 
     Where embree.packet_tracer() is available, the BVH is Embree's over the geometry's own
     buffers (embree.NativeScene), camera rays go through it in coherent packets and shadow
-    rays 16 at a time (`occluded`); embreex's scene is then built only if asked for
+    rays 16 at a time (`occluded`, and shadows.trace_shadows through `packets` and `native`);
+    embreex's scene is then built only if asked for
     (`embree`). Elsewhere embreex's scene is built here and traces everything, as before."""
 
     def __init__(self, geometry: SceneGeometry) -> None:
