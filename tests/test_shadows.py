@@ -528,13 +528,17 @@ def both_paths(scene: Scene, monkeypatch, threads: int = 2):
     return ours, shadows.trace_shadows(loop, primary, inputs, slots, threads)
 
 
-@pytest.mark.parametrize("scene", ["mixed", "point light in a wall", "34 lights", "far floor"])
+@pytest.mark.parametrize("scene", ["mixed", "odd size", "point light in a wall", "34 lights",
+                                   "far floor"])
 def test_the_shim_and_numpy_trace_the_same_rays_and_bits(monkeypatch, scene):
     """The same rule: the same rays (`traced`) and the same answers (`bits`), on a scene of
-    every light kind, one whose wall has n.l = 0 but for float32 rounding (where only the
-    same arithmetic decides alike), two visibility words, and a floor 1e5 from the eye."""
+    every light kind (and at a size no multiple of the shim's tiles, chunks and bands), one
+    whose wall has n.l = 0 but for float32 rounding (where only the same arithmetic decides
+    alike), two visibility words, and a floor 1e5 from the eye."""
     if scene == "mixed":
         chosen = mixed_scene()
+    elif scene == "odd size":
+        chosen = replace(mixed_scene(), width=133, height=23)
     elif scene == "point light in a wall":
         chosen = point_light_scene()
     elif scene == "34 lights":

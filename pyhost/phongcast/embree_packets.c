@@ -326,9 +326,12 @@ long pc_occluded(pc_occluded16_fn occluded16, void* scene, long n, const float* 
  *
  * Every float operation below is phongcast.shadows' NumPy rule in float32, in NumPy's order
  * (reference.hit_surface, incident_light, shadows.offset_ray_origin, _rays_to): a ray is
- * aimed where that rule aims one, from the same origin, with the same direction and length.
- * The arithmetic runs over a chunk's pixels as plain loops over arrays without branches, which
- * the compiler vectorizes; rays are then gathered 16 to a packet. */
+ * aimed where that rule aims one, from the same origin, with the same direction and length
+ * (the tests hold the two to the same bits). Two operations may round otherwise, only where
+ * a decision is at float32 rounding anyway: (d / range)^4 is squared twice here, NumPy's
+ * pow there; a directional light's n.l is summed in order here, by BLAS there. The
+ * divisions and square roots run over a chunk's pixels as loops over arrays without
+ * branches, which the compiler vectorizes; rays are then gathered 16 to a packet. */
 
 #define PC_LIGHT_DIRECTIONAL 0
 #define PC_LIGHT_POINT 1
@@ -382,8 +385,9 @@ struct pc_shadow_scene {
 };
 
 /* The hit pixels of a chunk, structure of arrays: position, unit shading normal turned to
- * the viewer, unit geometric normal, the ray origins in front of and behind the triangle.
- * (e and n hold the edges' span and the blended vertex normals while they are rebuilt.) */
+ * the viewer, unit geometric normal, the ray origins in front of and behind the triangle,
+ * the triangle's span (n holds the blended vertex normals and ng e1 x e2 from gather_chunk
+ * to finish_chunk). */
 struct pc_chunk {
     int count;
     long pixel[PC_CHUNK];

@@ -148,8 +148,9 @@ def trace_shadows(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
 
     As trace_primary does, the image is cut into bands of rows that threads take in turn;
     each band's pixels are written by its thread alone. With the native tracer the shim's
-    calls take them (embree.PacketTracer.trace_shadows); without, this module's NumPy code
-    does (embreex releases the GIL while it traces, NumPy in its larger loops)."""
+    calls take them, embree.BAND_ROWS at a time (embree.PacketTracer.trace_shadows);
+    without, this module's NumPy code does, `band_rows` at a time (embreex releases the GIL
+    while it traces, NumPy in its larger loops)."""
     visibility = Visibility.unblocked(slots, hits.pixels)
     shadowed = [(i, slot) for i, slot in enumerate(slots) if slot >= 0]
     if tracer.empty or not shadowed:
