@@ -291,12 +291,12 @@ class PacketTracer:
 
     def trace_shadows(self, scene: NativeScene, normals: np.ndarray, hits: ShimShadowScene,
                       lights: ctypes.Array, rule: ShimShadowRule, bits: np.ndarray,
-                      traced: np.ndarray, threads: int) -> int:
+                      traced: np.ndarray, threads: int) -> None:
         """The shim's shadow rays (pc_trace_shadows) of `lights` (ShimLight) at the hits
         `hits` points to (its positions and faces are filled in here: the scene's own), into
         the visibility planes `bits` and `traced` (C-contiguous uint32, words x pixels).
         `normals`: the geometry's unit vertex normals, (V, 3) float32, C-contiguous. Each of
-        `threads` Python threads makes one call, as in `trace`. Returns the rays traced."""
+        `threads` Python threads makes one call, as in `trace`."""
         hits.positions, hits.faces = scene.vertices.ctypes.data, scene.indices.ctypes.data
         hits.normals = normals.ctypes.data
 
@@ -306,10 +306,8 @@ class PacketTracer:
                 ctypes.byref(rule), counter, BAND_ROWS, SHADOW_QUERY_FLAGS, bits.ctypes.data,
                 traced.ctypes.data)
 
-        rays = in_bands(work, hits.height, threads)
-        if min(rays) < 0:
-            raise RuntimeError(f"the packet tracer refused the shadow rays ({rays})")
-        return sum(rays)
+        if min(in_bands(work, hits.height, threads)) < 0:
+            raise RuntimeError("the packet tracer refused the shadow rays' arguments")
 
     def offset_origins(self, rule: ShimShadowRule, p: np.ndarray, n: np.ndarray,
                        span: np.ndarray | None = None) -> np.ndarray:

@@ -157,18 +157,23 @@ def trace_shadows(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
         return visibility
     threads = threads or os.cpu_count() or 1
     if tracer.native is not None:
-        arrays = (np.ascontiguousarray(hits.prim, np.int32),
-                  *(np.ascontiguousarray(a, np.float32) for a in (hits.u, hits.v)))
-        normals = np.ascontiguousarray(inputs.geometry.normals, np.float32)
-        tracer.packets.trace_shadows(
-            tracer.native, normals,
-            ShimShadowScene(prim=arrays[0].ctypes.data, u=arrays[1].ctypes.data,
-                            v=arrays[2].ctypes.data, width=hits.width, height=hits.height),
-            shim_lights(inputs.lights, shadowed), shadow_rule(), visibility.bits,
-            visibility.traced, threads)
+        _trace_native(tracer, hits, inputs, shadowed, visibility, threads)
     else:
         _trace_numpy(tracer, hits, inputs, shadowed, visibility, threads, band_rows)
     return visibility
+
+
+def _trace_native(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
+                  shadowed: list[tuple[int, int]], visibility: Visibility, threads: int) -> None:
+    """trace_shadows in the shim, into `visibility`."""
+    prim = np.ascontiguousarray(hits.prim, np.int32)  # kept alive while the shim reads them
+    u, v = (np.ascontiguousarray(a, np.float32) for a in (hits.u, hits.v))
+    normals = np.ascontiguousarray(inputs.geometry.normals, np.float32)
+    scene = ShimShadowScene(prim=prim.ctypes.data, u=u.ctypes.data, v=v.ctypes.data,
+                            width=hits.width, height=hits.height)
+    tracer.packets.trace_shadows(tracer.native, normals, scene,
+                                 shim_lights(inputs.lights, shadowed), shadow_rule(),
+                                 visibility.bits, visibility.traced, threads)
 
 
 def _trace_numpy(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
