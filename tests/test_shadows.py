@@ -25,6 +25,7 @@ import pytest
 import phongcast
 from phongcast import Camera, Light, Material, Scene, SceneObject, embree, hits, shadows
 from phongcast.accuracy import contract_error, contract_floor, tolerance
+from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry, rotation_matrix
 from phongcast.hits import Tracer, trace_primary
 from phongcast.layers import Layers
@@ -514,7 +515,7 @@ def test_the_shims_offset_is_shadows_offset_bit_for_bit():
 def both_paths(scene: Scene, monkeypatch, threads: int = 2):
     """The visibility of the scene's primary hits (the shim's) traced by each path."""
     geometry = build_geometry(scene)
-    frame = phongcast.camera.CameraFrame.from_camera(scene.camera, scene.width, scene.height)
+    frame = CameraFrame.from_camera(scene.camera, scene.width, scene.height)
     native = Tracer(geometry)
     assert native.native is not None
     primary = trace_primary(native, frame)
@@ -551,15 +552,18 @@ def test_the_shim_and_numpy_trace_the_same_rays_and_bits(monkeypatch, scene):
     np.testing.assert_array_equal(ours.bits, theirs.bits)
 
 
-def test_one_thread_and_two_trace_the_same_shadows(monkeypatch):
+def test_one_thread_and_two_trace_the_same_shadows():
+    """The shim's threads share the bands: each pixel traced once, by one of them."""
     scene = mixed_scene()
     geometry = build_geometry(scene)
     tracer = Tracer(geometry)
-    primary = trace_primary(tracer, phongcast.camera.CameraFrame.from_camera(
+    assert tracer.native is not None
+    primary = trace_primary(tracer, CameraFrame.from_camera(
         scene.camera, scene.width, scene.height))
     inputs = shading_inputs(scene, geometry)
     slots = shadow_slots_of(scene, inputs)
     one, two = (shadows.trace_shadows(tracer, primary, inputs, slots, threads)
                 for threads in (1, 2))
+    assert (one.traced & ~one.bits).any()  # some rays blocked
     np.testing.assert_array_equal(one.bits, two.bits)
     np.testing.assert_array_equal(one.traced, two.traced)
