@@ -217,8 +217,8 @@ def killed_writer(folder, sig: signal.Signals):
         "import sys, threading, time\nfrom phongcast import film\nreal = film.png_chunks\n"
         "def joining():\n"  # the main thread waits for this one: the EXR is written
         "    frame = sys._current_frames()[threading.main_thread().ident]\n"
-        "    while frame is not None and (frame.f_code.co_name, frame.f_code.co_filename[-11:])"
-        " != ('join', 'pipeline.py'):\n"
+        "    while frame is not None and (frame.f_code.co_name, frame.f_code.co_filename[-10:])"
+        " != ('join', 'outputs.py'):\n"
         "        frame = frame.f_back\n"
         "    return frame is not None\n"
         "def chunks(*a, **k):\n    yield from real(*a, **k)\n"

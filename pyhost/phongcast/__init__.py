@@ -11,6 +11,7 @@ The pipeline, one module a stage, every import pointing down it:
     opencl      the OpenCL kernels of kernels/; reference, the NumPy float64 oracle
     shadows     optional: occlusion rays (Embree) towards the lights, with reference's surface
     layers      the shaded image; film, the EXR and PNG out
+    options     RenderOptions: how a scene is rendered; outputs, what is written where
     pipeline    render(), relight(), RenderResult.write(): all of it as plain calls
     sequence    [sequence]: frame_scene(scene, sequence, k); renderer, frames, cluster: the
                 frames of a sequence, in one process or as Dask tasks
@@ -38,8 +39,8 @@ _EXPORTS = {
     "Scene": "model", "SceneObject": "model",
     "load_scene": "readers", "load_dict": "readers", "load_lights": "readers",
     "Layers": "layers",
-    "RenderOptions": "pipeline", "RenderResult": "pipeline", "render": "pipeline",
-    "relight": "pipeline", "check_outputs": "pipeline",
+    "RenderOptions": "options", "RenderResult": "pipeline", "render": "pipeline",
+    "relight": "pipeline", "check_outputs": "outputs",
     "load_sequence": "readers", "Keyframe": "sequence", "Orbit": "sequence",
     "Sequence": "sequence", "frame_scene": "sequence", "Renderer": "renderer",
     "FramePattern": "frames", "render_sequence": "sequencer",
@@ -55,7 +56,9 @@ if TYPE_CHECKING:  # what a type checker and an editor see
     from .frames import FramePattern
     from .layers import Layers
     from .model import Camera, Light, Material, Mesh, Scene, SceneObject
-    from .pipeline import RenderOptions, RenderResult, check_outputs, relight, render
+    from .options import RenderOptions
+    from .outputs import check_outputs
+    from .pipeline import RenderResult, relight, render
     from .readers import load_dict, load_lights, load_scene, load_sequence
     from .renderer import Renderer
     from .sequence import Keyframe, Orbit, Sequence, frame_scene

@@ -23,7 +23,7 @@ from pathlib import Path
 from .errors import SceneError
 from .frames import FramePattern, render_frame, scene_digest
 from .model import Scene
-from .pipeline import RenderOptions
+from .options import RenderOptions
 from .renderer import Renderer
 from .sequence import Sequence
 

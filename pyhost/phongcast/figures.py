@@ -20,7 +20,8 @@ import numpy as np
 from .choices import FIGURES as FIGURE_NAMES
 from .film import atomic_path, preview_rgb8
 from .model import Light
-from .pipeline import RenderOptions, relight, render
+from .options import RenderOptions
+from .pipeline import relight, render
 
 SCENES = Path(__file__).parent / "scenes"
 

@@ -29,7 +29,8 @@ from .film import (
     write_png,
 )
 from .model import Scene
-from .pipeline import RenderOptions, RenderResult, camera_matrices, metadata
+from .options import RenderOptions
+from .pipeline import RenderResult, camera_matrices, metadata
 from .renderer import Renderer
 from .sequence import Sequence, frame_scene
 

@@ -8,13 +8,9 @@
 
 from __future__ import annotations
 
-import contextlib
-import contextvars
 import functools
 import hashlib
-import math
 import os
-import threading
 import time
 import warnings
 from collections.abc import Callable, Iterable
@@ -25,29 +21,23 @@ from typing import Any
 
 import numpy as np
 
-from .budget import BYTES_PER_TRIANGLE, GeometryBudget
+from .budget import BYTES_PER_TRIANGLE
 from .camera import CameraFrame
 from .choices import (
     BACKENDS,
     DEFAULT_COMPRESSION,
-    DEFAULT_MEMORY_BUDGET,
-    EXR_COMPRESSIONS,
-    FILTERS,
-    MAX_SAMPLES,
-    PRECISIONS,
-    SAMPLINGS,
     square_root,
 )
 from .errors import FieldError, SceneError
-from .film import all_or_nothing, atomic_path, encode_png, output_refusal, write_exr
 from .geometry import SceneGeometry, build_geometry
 from .hits import HitBuffer, Tracer, trace_primary
 from .layers import Layers
-from .model import Light, Mesh, Scene, check_brightness, dark_reason
+from .model import Light, Scene, check_brightness, dark_reason
 from .opencl import OpenCLShader
+from .options import RenderOptions
+from .outputs import check_outputs, write_outputs
 from .readers import load_scene
 from .readers.files import UnreadableFile, read_input
-from .readers.meshes import companion_files
 from .reference import shade_reference
 from .samples import SamplePattern
 from .shadows import trace_shadows
@@ -57,125 +47,10 @@ from .supersample import (
     TileLayers,
     develop,
     plan,
-    sample_bytes,
 )
 from .tables import ShadingInputs, shading_inputs
 from .version import VERSION
 from .visibility import Visibility, shadow_slots
-
-
-@dataclass(frozen=True)
-class RenderOptions:
-    """How a scene is rendered; every field has the command line's default."""
-
-    width: int | None = None  # None: the scene's
-    height: int | None = None
-    backend: str = "opencl"  # opencl | numpy (the float64 reference)
-    precision: str = "fast"  # opencl only: fast | accurate | auto (lighting.md)
-    device: int | None = None  # OpenCL device index; None: the first CPU device
-    memory_budget: int = DEFAULT_MEMORY_BUDGET  # bytes
-    layers: tuple[str, ...] = Layers.DEFAULT  # what is kept and written: the beauty, and these
-    transparent: bool = False  # misses RGBA 0 even where the scene has a background colour
-    depth_miss: float = math.inf  # the depth layer's value where a ray hit nothing
-    shadows: bool | None = None  # the scene's default for its lights (None: the scene's own)
-    samples: int = 1  # a pixel's samples, k*k (docs/antialiasing.md); 1: its centre alone
-    sampling: str = "adaptive"  # adaptive | uniform: where the k*k samples go
-    filter: str = "box"  # box | gaussian | blackman-harris: how samples become pixels
-
-    def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise FieldError("RenderOptions", "backend",
-                             f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
-        if self.precision not in PRECISIONS:
-            raise FieldError("RenderOptions", "precision",
-                             f"must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
-        if not (isinstance(self.memory_budget, int) and self.memory_budget > 0):
-            raise FieldError("RenderOptions", "memory_budget",
-                             f"must be a whole number of bytes above 0, got "
-                             f"{self.memory_budget!r}")
-        if math.isnan(self.depth_miss):
-            raise FieldError("RenderOptions", "depth_miss", "must be a number, got nan")
-        if self.shadows is not None and not isinstance(self.shadows, bool):
-            raise FieldError("RenderOptions", "shadows",
-                             f"must be true, false or None, got {self.shadows!r}")
-        if not (isinstance(self.samples, int) and 1 <= self.samples <= MAX_SAMPLES
-                and square_root(self.samples)):
-            raise FieldError("RenderOptions", "samples",
-                             f"must be a perfect square k*k from 1 to {MAX_SAMPLES} (1, 4, 9, "
-                             f"16, ...), got {self.samples!r}")
-        if self.sampling not in SAMPLINGS:
-            raise FieldError("RenderOptions", "sampling",
-                             f"must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
-        if self.filter not in FILTERS:
-            raise FieldError("RenderOptions", "filter",
-                             f"must be one of {', '.join(FILTERS)}, got {self.filter!r}")
-        # the beauty added, Layers.ALL's order, names checked
-        object.__setattr__(self, "layers", Layers.select(self.layers))
-
-    @property
-    def recorded_precision(self) -> str:
-        """What an EXR rendered so records: the OpenCL precision, or the reference's."""
-        return self.precision if self.backend == "opencl" else "float64"
-
-    @property
-    def supersampled(self) -> bool:
-        """More than the pixel centre, or a filter wider than the pixel: the sampled path.
-        Otherwise the one-sample render, exactly as before sampling existed."""
-        return self.samples > 1 or self.filter != "box"
-
-    @property
-    def adaptive(self) -> bool:
-        """A one-sample first pass, then k*k samples where it shows a discontinuity."""
-        return self.supersampled and self.sampling == "adaptive" and self.samples > 1
-
-    @property
-    def real(self) -> int:
-        """Bytes of a shaded float: float32 for OpenCL, float64 for the reference."""
-        return 8 if self.backend == "numpy" else 4
-
-    @property
-    def bytes_per_pixel(self) -> int:
-        """What a pixel of this render costs at its peak, for the memory budget: the hit
-        buffer, the layers kept (float32 for OpenCL, float64 for the reference) and 16 B of
-        slack (measured at 3840x2160: 102 B with every layer, 37 B for the beauty alone)."""
-        per_pixel = HitBuffer.BYTES_PER_PIXEL + Layers.floats(self.layers) * self.real + 16
-        if self.filter != "box":  # the film's sums and weights; the first pass apart
-            per_pixel += (Layers.floats(self.layers) + 1) * self.real
-            per_pixel += Layers.floats(self.layers) * self.real if self.adaptive else 0
-        return per_pixel
-
-    @property
-    def sample_bytes(self) -> int:
-        """What a sample of a supersampled render's tile costs at its peak."""
-        return sample_bytes(self.layers, self.real, self.filter)
-
-    def applied(self, scene: Scene) -> Scene:
-        """The scene as this render sees it: its size and its shadows' default."""
-        scene = scene.with_size(self.width, self.height)
-        return scene if self.shadows is None else replace(scene, shadows=self.shadows)
-
-    def check_budget(self, scene: Scene) -> None:
-        """Refuse an image whose pixels would exceed the memory budget, before any
-        allocation. Shadows add their visibility bits and the record of the rays traced."""
-        words = -(-sum(light.casts_shadows(scene.shadows) for light in scene.lights) // 32)
-        need = scene.width * scene.height * (self.bytes_per_pixel + 8 * words)
-        if self.supersampled:  # and at least one pixel's samples at a time (tiles)
-            need += 16 * self.samples * self.sample_bytes  # 16: a tile's smallest
-        if need > self.memory_budget:
-            raise SceneError(scene.path, "image",
-                             f"{scene.width}x{scene.height} needs about {_gib(need)}, over the "
-                             f"memory budget of {_gib(self.memory_budget)} (raise it with "
-                             "--memory-budget)")
-
-    def geometry_budget(self, scene: Scene) -> GeometryBudget:
-        """What the memory budget leaves for the scene's geometry once its pixels are
-        counted."""
-        pixels = scene.width * scene.height * self.bytes_per_pixel
-        return GeometryBudget(self.memory_budget - pixels, self.memory_budget)
-
-
-def _gib(n: float) -> str:
-    return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.1f} MiB"
 
 
 class DarkSceneWarning(UserWarning):
@@ -241,69 +116,9 @@ class RenderResult:
         over an input of the render, nor over each other) and written atomically: a failure
         leaves no new file and keeps the old ones."""
         exr, png = None if exr is None else Path(exr), None if png is None else Path(png)
-        if compression not in EXR_COMPRESSIONS:
-            raise ValueError(f"compression must be one of {EXR_COMPRESSIONS}, got "
-                             f"{compression!r}")
         check_outputs(self.scene, exr, png, inputs=inputs)
-        start = time.perf_counter()
-        seconds: dict[str, float] = {}
-        # A failed PNG leaves the earlier EXR too. The PNG's temporary file is made here, on
-        # the caller's thread, and removed here if anything fails or is interrupted: the
-        # thread that encodes into it is a daemon, which a signal does not wait for.
-        with all_or_nothing(), contextlib.ExitStack() as stack:
-            side = None
-            if png is not None:  # NumPy and zlib release the GIL, as OpenEXR does
-                tmp = stack.enter_context(atomic_path(png))
-                side = _Timed(seconds, "png", encode_png, tmp, self.layers.beauty, exposure)
-                side.start()
-            try:
-                if exr is not None:
-                    _Timed(seconds, "exr", functools.partial(
-                        write_exr, compression=compression, half=half), exr, self.layers,
-                           metadata(self), camera_matrices(self)).run()
-            finally:
-                if side is not None:
-                    side.join()
-        return seconds | {"write": time.perf_counter() - start}
-
-
-class _Timed:
-    """A call timed into seconds[name]: run() on this thread, or start()ed on a thread of its
-    own (in this context, so that all_or_nothing holds back its rename too) and join()ed,
-    which re-raises its error."""
-
-    def __init__(self, seconds: dict[str, float], name: str, fn: Callable[..., object],
-                 *args: object) -> None:
-        self.seconds, self.name, self.fn, self.args = seconds, name, fn, args
-        self.error: BaseException | None = None
-        self.thread: threading.Thread | None = None
-
-    def start(self) -> None:
-        context = contextvars.copy_context()
-        self.thread = threading.Thread(target=context.run, args=(self._caught,), daemon=True)
-        self.thread.start()
-
-    def run(self) -> None:
-        start = time.perf_counter()
-        try:
-            self.fn(*self.args)
-        finally:
-            self.seconds[self.name] = time.perf_counter() - start
-
-    def _caught(self) -> None:
-        try:
-            self.run()
-        except BaseException as err:  # re-raised by join(), on the caller's thread
-            self.error = err
-
-    def join(self) -> None:
-        # In short waits: a signal the kernel delivers to another thread (OpenEXR's, PoCL's)
-        # interrupts no wait of this one, and Python runs its handler when this thread wakes
-        while self.thread is not None and self.thread.is_alive():
-            self.thread.join(0.05)
-        if self.error is not None:
-            raise self.error
-
+        return write_outputs(self.layers, exr, png, exposure, metadata(self),
+                             camera_matrices(self), compression, half)
 
 @functools.cache
 def opencl_shader(device: int | None, precision: str) -> OpenCLShader:
@@ -511,43 +326,6 @@ def relight(result: RenderResult, lights: tuple[Light, ...],
                          seconds, tiles)
     return RenderResult(scene, result.geometry, result.hits, layers, device, options, seconds,
                         traced=False, visibility=visibility, tracer=tracer, sampling=sampling)
-
-
-def check_outputs(scene: Scene, *outputs: Path | None, inputs: tuple[Path, ...] = ()) -> None:
-    """Refuse, before rendering, outputs that would overwrite an input (the scene, its meshes
-    and the files they name, the other `inputs`, such as lights files) or cannot be written."""
-    meshes = list(dict.fromkeys(o.mesh for o in scene.objects
-                                if o.mesh is not None and not isinstance(o.mesh, Mesh)))
-    own = [scene.path] if scene.path is not None else []
-    inputs = [*own, *meshes, *(f for m in meshes for f in companion_files(m)), *inputs]
-    given = [out for out in outputs if out is not None]
-    for i, out in enumerate(given):
-        if any(_same_file(out, path) for path in inputs):
-            raise SceneError(out, "", "is an input of this render; refusing to overwrite it")
-        if any(_same_file(out, other) for other in given[:i]):
-            raise SceneError(out, "", "is given as two outputs; each needs its own file")
-        refused = output_refusal(out)
-        if refused:
-            raise SceneError(out, "", refused)
-        folder = out.parent
-        if folder.exists() and not folder.is_dir():
-            raise SceneError(out, "", f"cannot be written: {folder} is a file, not a folder")
-        if not folder.is_dir():
-            raise SceneError(out, "", f"cannot be written: no folder {folder}")
-        if not os.access(folder, os.W_OK):
-            raise SceneError(out, "", f"cannot be written: folder {folder} is not writable")
-        if out.is_dir():
-            raise SceneError(out, "", "is a directory")
-
-
-def _same_file(a: Path, b: Path) -> bool:
-    """The same file by name or through a link (symbolic or hard)."""
-    try:
-        if a.resolve() == b.resolve():
-            return True
-        return a.exists() and b.exists() and os.path.samefile(a, b)
-    except (OSError, RuntimeError, ValueError):  # a symlink loop, a NUL in a name
-        return False
 
 
 def metadata(result: RenderResult) -> dict[str, str]:

@@ -22,7 +22,8 @@ from .camera import CameraFrame
 from .geometry import WorldGeometry, relative_geometry, world_geometry
 from .hits import HitBuffer, Tracer, trace_primary
 from .model import Camera, Scene, SceneObject
-from .pipeline import RenderOptions, RenderResult, opencl_shader, shade
+from .options import RenderOptions
+from .pipeline import RenderResult, opencl_shader, shade
 from .tables import shading_inputs
 
 

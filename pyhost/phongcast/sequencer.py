@@ -9,7 +9,7 @@ from collections.abc import Callable
 from .errors import FieldError, SceneError
 from .frames import FramePattern, frame_complete, remove_leftovers, render_serial, scene_digest
 from .model import Scene
-from .pipeline import RenderOptions
+from .options import RenderOptions
 from .sequence import Sequence
 
 CONNECT_SECONDS = 30  # how long to wait for a scheduler to answer

@@ -18,7 +18,7 @@ from ..stats import process_seconds
 from .console import print_line
 
 if TYPE_CHECKING:
-    from ..pipeline import RenderOptions
+    from ..options import RenderOptions
     from ..sequence import Sequence
 
 
@@ -46,7 +46,7 @@ def _relit_path(out: Path | None, lights_file: Path) -> Path | None:
 
 
 def options_of(args: argparse.Namespace) -> RenderOptions:
-    from ..pipeline import RenderOptions
+    from ..options import RenderOptions
 
     return RenderOptions(width=args.width, height=args.height, backend=args.backend,
                          precision=args.precision or "fast", device=args.device,
