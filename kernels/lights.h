@@ -10,6 +10,7 @@
 typedef struct {
     vec3 l;     // unit vector towards the light (0 where the light sits on the point)
     realv att;  // intensity x falloff x cone
+    realv n_dot_l;  // n.l at the surface, set by lights_at.h
 #if PC_WIDE
     __constant const real *row;  // the light's row, for l in float64 (lights_at.h)
     bool positional;             // a point or spot light: l from its position

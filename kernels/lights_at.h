@@ -1,16 +1,21 @@
 // Each kind of light at a surface, as the kernel's light loop calls it (shade.cl): the light
-// geometry (L - p, d, l) in float32, and in float64 where float32 cannot give it to the
+// geometry (L - p, d, l, n.l) in float32, and in float64 where float32 cannot give it to the
 // contract's precision (wide.h):
 //  - the blind spot (PC_BLIND_SPOT): the float32 offset L - p is off by at most about
 //      D = u (4 |p| + |L|)              (|.| the sum of the components' magnitudes: no sqrt),
 //    the rounding of the hit position and of the light's (docs/lighting.md). That moves the
-//    light's height above the surface's tangent plane, h = n.(L - p), by up to D, so n.l =
-//    h/d by D/|h| relatively, and d by D/d relatively (att = 1/d^2 by 2D/d). A lane's light
+//    light's height above the surface's tangent plane, h = n.(L - p) = (n.l) d, by up to D,
+//    so n.l by D/|h| relatively, and d by D/d relatively (att = 1/d^2 by 2D/d). A lane's light
 //    geometry is computed in float64 where D > BLIND_SPOT_SLOPE d (the light nearer than
 //    float32 resolves) or D > GRAZING_SLOPE h > -2D (a light at or near the surface's plane:
 //    exactly in it, n.l = 0 and the image is black, not float32's noise; below -2D the true
 //    h is negative as well, and the lane unlit in both); the slopes are the shares of the
-//    fast bound left to the light's geometry (accuracy.py);
+//    fast bound left to the light's geometry (accuracy.py). D is taken at the block's
+//    largest |p| (one bound a block and light), so that the test is three comparisons a
+//    lane on the d and n.l the shading computes anyway. Those lanes get n.l from float64 n
+//    and l too (on a tilted plane float32's rounding of n and l is not small against n.l
+//    there). A light for which no hit point can pass the test, decided on the mesh when
+//    the program is built (blind_spot.py, PC_BLIND_SPOT_ROW), has no test compiled in;
 //  - the float64 specular path (PC_WIDE_SPECULAR, phong.h) asks for l in float64
 //    (wide_direction) in the blocks whose highlight it computes.
 // A block with no lane in either case costs the float32 path and one test per light.
@@ -29,14 +34,43 @@ typedef struct {
     int ready;      // 0: nothing computed, 1: s.p, 2: s.p, s.n and s.v
     WideSurface s;
     SurfaceSource src;
-#else
-    int unused;
 #endif
+#if PC_BLIND_SPOT
+    real position_slack;  // 4u |p| at the block's largest |p|: D without the light's part
+#endif
+    int unused;
 } WideBlock;
+
+#if PC_BLIND_SPOT
+// |x| lane by lane and |x|, as comparisons: the built-in fabs is an out-of-line call on
+// PoCL's CPU device even on a scalar, and a call in the light loop spills every vector
+// register around it (seen in the disassembly: three a light cost the test most of its time)
+PC_INLINE realv abs_lanes(realv x) {
+    return x < R(0) ? -x : x;
+}
+
+PC_INLINE real abs_real(real x) {
+    return x < R(0) ? -x : x;
+}
+
+// The largest |p| = |p.x| + |p.y| + |p.z| of the block's lanes.
+// (by halving, as any_lane: a loop over the lanes is scalar code)
+PC_INLINE real largest_abs_sum(vec3 p) {
+    realv a = abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z);
+#if VW == 16
+    PC_CAT(PC_REAL, 8) h8 = a.lo > a.hi ? a.lo : a.hi;
+#else
+    PC_CAT(PC_REAL, 8) h8 = a;
+#endif
+    PC_CAT(PC_REAL, 4) h4 = h8.lo > h8.hi ? h8.lo : h8.hi;
+    PC_CAT(PC_REAL, 2) h2 = h4.lo > h4.hi ? h4.lo : h4.hi;
+    return h2.x > h2.y ? h2.x : h2.y;
+}
+#endif
 
 // Whether the block takes the float64 specular path: some lane's material has a shininess
 // above WIDE_SHININESS, where float32's bound exceeds the contract (accuracy.py).
-PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src) {
+PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
     WideBlock w;
 #if PC_WIDE
     w.src = src;
@@ -45,9 +79,11 @@ PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src) {
     w.specular = any_lane(m.sh > R(WIDE_SHININESS));
 #endif
     w.ready = 0;
-#else
-    w.unused = 0;
 #endif
+#if PC_BLIND_SPOT
+    w.position_slack = R(4 * UNIT_ROUNDOFF) * largest_abs_sum(s.p);
+#endif
+    w.unused = 0;
     return w;
 }
 
@@ -90,55 +126,67 @@ PC_INLINE wvec3 wide_direction(IncidentLight in, WideSurface *s) {
 }
 #endif
 
+// n.l at the surface, for add_light (phong.h).
+PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
+    in.n_dot_l = v3_dot(s.n, in.l);
+    return in;
+}
+
 #if PC_BLIND_SPOT
-// |x| lane by lane, as a comparison (the built-in fabs on vectors may be a call, real.h)
-PC_INLINE realv abs_lanes(realv x) {
-    return x < R(0) ? -x : x;
-}
-
-PC_INLINE realv abs_sum(vec3 a) {
-    return abs_lanes(a.x) + abs_lanes(a.y) + abs_lanes(a.z);
-}
-
-// The lanes where float32 cannot resolve this light: see the top of this file.
-PC_INLINE maskv blind_spot(__constant const real *row, Surface s, vec3 to_light, realv d) {
-    real light = fabs(row[L_POSITION]) + fabs(row[L_POSITION + 1]) + fabs(row[L_POSITION + 2]);
-    realv slack = R(UNIT_ROUNDOFF) * (R(4) * abs_sum(s.p) + light);
-    realv h = v3_dot(s.n, to_light);  // the light's height above the tangent plane
+// The lanes where float32 cannot resolve this light, from the shading's own d and n.l: see
+// the top of this file. D for the block's largest |p| and this light, one scalar.
+PC_INLINE maskv blind_spot(__constant const real *row, WideBlock *w, realv d,
+                           realv n_dot_l) {
+    real light = abs_real(row[L_POSITION]) + abs_real(row[L_POSITION + 1]) +
+                 abs_real(row[L_POSITION + 2]);
+    real slack = w->position_slack + R(UNIT_ROUNDOFF) * light;
+    realv h = n_dot_l * d;  // the light's height above the tangent plane
     // where float32's h is below -2 slack, the true h is negative too: unlit either way
-    return (d * R(BLIND_SPOT_SLOPE) < slack) |
-           ((h * R(GRAZING_SLOPE) < slack) & (h > R(-2) * slack));
+    return (d < slack * R(1 / BLIND_SPOT_SLOPE)) |
+           ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
 }
 #endif
 
-PC_INLINE IncidentLight directional_light_at(__constant const real *row, Surface s,
-                                             WideBlock *w) {
-    return directional_light(row, s.p);
+PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
+                                             Surface s, WideBlock *w) {
+    return at_surface(directional_light(row, s.p), s);
 }
 
-PC_INLINE IncidentLight point_light_at(__constant const real *row, Surface s, WideBlock *w) {
+// index: the row's number, for PC_BLIND_SPOT_ROW (a constant once the light loops unroll)
+PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
+                                       WideBlock *w) {
 #if PC_BLIND_SPOT
+    if (!PC_BLIND_SPOT_ROW(index))  // no hit point can be in this light's blind spot
+        return at_surface(point_light(row, s.p), s);
     vec3 to_light = v3_sub(row_vec3(row, L_POSITION), s.p);
     realv d = light_distance(to_light);
     vec3 l = v3_scale(to_light, R(1) / d);
-    maskv exact = blind_spot(row, s, to_light, d);
-    if (any_lane(exact)) {
+    realv n_dot_l = v3_dot(s.n, l);
+    maskv exact = blind_spot(row, w, d, n_dot_l);
+    if (any_lane(exact)) {  // off the straight line: a few blocks at most (docs/lighting.md)
+        WideSurface *ws = wide_ready(s, w);
         widev d64;
-        wvec3 l64 = wide_offset_direction(row, wide_p(s, w), &d64);
+        wvec3 l64 = wide_offset_direction(row, ws->p, &d64);
         l = v3_pick(exact, narrow(l64), l);
         d = pick(exact, convert_realv(d64), d);
+        // n.l from float64 n and l: float32's n and l are off by u in each component, which
+        // at a grazing light is no longer small against n.l (a tilted plane)
+        n_dot_l = pick(exact, convert_realv(w3_dot(ws->n, l64)), n_dot_l);
     }
-    return point_light_from(row, l, d);
+    IncidentLight in = point_light_from(row, l, d);
+    in.n_dot_l = n_dot_l;
+    return in;
 #else
-    return point_light(row, s.p);
+    return at_surface(point_light(row, s.p), s);
 #endif
 }
 
 // The spot cone of a narrow penumbra (1 / width above NARROW_CONE) in float64 where a lane
 // may be in it (the float32 t of the cone within its error of [0, 1]): the width divides
 // float32's rounding of cd and cos(outer) (accuracy.py).
-PC_INLINE IncidentLight spot_light_at(__constant const real *row, Surface s, WideBlock *w) {
-    IncidentLight in = point_light_at(row, s, w);
+PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int index, Surface s,
+                                      WideBlock *w) {
+    IncidentLight in = point_light_at(row, index, s, w);
 #if PC_BLIND_SPOT
     real inv_width = row[L_INV_CONE_WIDTH];
     if (inv_width > R(NARROW_CONE)) {

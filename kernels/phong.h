@@ -60,7 +60,7 @@ PC_INLINE void add_light(IncidentLight in, Surface s, PhongMaterial m, WideBlock
                          DirectLight *acc) {
     if (!any_lane(in.att > R(0)))  // outside the range or the cone everywhere in the block
         return;
-    realv n_dot_l = v3_dot(s.n, in.l);
+    realv n_dot_l = in.n_dot_l;
     vec3 r = reflect_light(s.n, in.l, n_dot_l);
     realv spec;
 #if PC_WIDE_SPECULAR

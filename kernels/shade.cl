@@ -36,13 +36,13 @@
 // the row's number). The loops unroll; a kind with no light is no code.
 #define ADD_LIGHTS_OF(KIND, kind)                                                  \
     _Pragma("unroll") for (int k = 0; k < N_##KIND; ++k, row += LIGHT_FIELDS, ++index) \
-        add_light(visible_light(kind##_light_at(row, s, &wide), index, visibility, src.base, \
-                                src.n), s, m, &wide, &acc);
+        add_light(visible_light(kind##_light_at(row, index, s, &wide), index, visibility, \
+                                src.base, src.n), s, m, &wide, &acc);
 
 PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m,
                                    SurfaceSource src, __global const uint *visibility) {
     DirectLight acc = {v3_uniform(R(0), R(0), R(0)), v3_uniform(R(0), R(0), R(0))};
-    WideBlock wide = wide_block(m, src);  // the lanes in float64, if any (lights_at.h)
+    WideBlock wide = wide_block(m, src, s);  // the lanes in float64, if any (lights_at.h)
     __constant const real *row = lights;
     int index = 0;
     PC_LIGHT_KINDS(ADD_LIGHTS_OF)

@@ -1,7 +1,9 @@
 // float64 lanes beside the float32 ones, for the few computations of a float32 kernel that
 // float32 cannot hold (docs/lighting.md, "precision auto"):
-//   PC_BLIND_SPOT 1: a point or spot light closer to a point than the float32 position can
-//                    resolve gets its light geometry (L - p, d, l) in float64 (lights.h);
+//   PC_BLIND_SPOT 1: a point or spot light closer to a point, or to its tangent plane, than
+//                    the float32 position can resolve gets its light geometry (L - p, d, l,
+//                    n.l) in float64, for the rows PC_BLIND_SPOT_ROW names; and narrow spot
+//                    cones their penumbra (lights_at.h);
 //   PC_WIDE_SPECULAR 1: blocks of a material whose shininess amplifies float32's rounding of
 //                    r.v beyond the contract compute n, l, v and r.v in float64, and x^sh
 //                    from that r.v (phong.h, power.h).
@@ -17,6 +19,9 @@
 #endif
 #ifndef PC_WIDE_SPECULAR
 #define PC_WIDE_SPECULAR 0
+#endif
+#ifndef PC_BLIND_SPOT_ROW  // the light-table rows whose test can fire (blind_spot.py): all
+#define PC_BLIND_SPOT_ROW(i) 1
 #endif
 #if PHONG_ACCURATE && (PC_BLIND_SPOT || PC_WIDE_SPECULAR)
 #error "the accurate kernel is float64 throughout: PC_BLIND_SPOT and PC_WIDE_SPECULAR are 0"

@@ -27,6 +27,7 @@ from .accuracy import (
     highlight_cutoff,
     max_shininess,
 )
+from .blind_spot import blind_spot_rows
 from .choices import PRECISIONS
 from .errors import OpenCLError
 from .hits import HitBuffer
@@ -37,6 +38,7 @@ from .tables import (
     L_COS_OUTER_LO,
     L_DIRECTION,
     L_DIRECTION_LO,
+    L_INV_CONE_WIDTH,
     L_POSITION,
     L_POSITION_LO,
     M_HIGHLIGHT_CUTOFF,
@@ -164,25 +166,31 @@ class KernelConfig:
     # the float64 parts of a float32 kernel (kernels/wide.h), each only where the scene asks:
     blind_spot: bool = False  # float64 light geometry where float32 cannot resolve a light
     wide_specular: bool = False  # float64 specular path above WIDE_SHININESS
+    blind_rows: tuple[int, ...] = ()  # the light-table rows whose blind-spot test can fire
 
     @classmethod
     def for_inputs(cls, inputs: ShadingInputs, precision: str,
                    layers: tuple[str, ...] = Layers.DEFAULT) -> KernelConfig:
-        """The program these inputs need: the blind-spot test in float32 kernels of scenes
-        with point or spot lights, the float64 specular path in `auto` for a scene using a
-        shininess above WIDE_SHININESS."""
+        """The program these inputs need: in float32 kernels, the blind-spot test for the
+        point and spot lights it can fire for (blind_spot.py) and the float64 cone of narrow
+        spots; the float64 specular path in `auto` for a scene using a shininess above
+        WIDE_SHININESS."""
         counts = tuple(inputs.lights.counts[kind] for kind in LIGHT_KINDS)
-        positional = inputs.lights.counts["point"] + inputs.lights.counts["spot"] > 0
-        return cls(counts, precision, layers,
-                   blind_spot=precision != "accurate" and positional,
-                   wide_specular=precision == "auto" and max_shininess(inputs) > WIDE_SHININESS)
+        rows = () if precision == "accurate" else blind_spot_rows(inputs)
+        narrow = precision != "accurate" and any(
+            kind == "spot" and row[L_INV_CONE_WIDTH] > NARROW_CONE
+            for kind, row in zip(inputs.lights.kinds, inputs.lights.rows, strict=True))
+        return cls(counts, precision, layers, blind_spot=bool(rows) or narrow,
+                   wide_specular=precision == "auto" and max_shininess(inputs) > WIDE_SHININESS,
+                   blind_rows=rows)
 
     def options(self) -> list[str]:
         counts = [f"-DN_{kind.upper()}={count}"
                   for kind, count in zip(LIGHT_KINDS, self.light_counts, strict=True)]
         writes = [f"-DWRITE_{name.upper()}={int(name in self.layers)}"
                   for name in Layers.ALL if name != "beauty"]
-        wide = [f"-DPC_BLIND_SPOT={int(self.blind_spot)}",
+        tested = "||".join(f"(i)=={row}" for row in self.blind_rows) or "0"
+        wide = [f"-DPC_BLIND_SPOT={int(self.blind_spot)}", f"-DPC_BLIND_SPOT_ROW(i)=({tested})",
                 f"-DPC_WIDE_SPECULAR={int(self.wide_specular)}",
                 f"-DUNIT_ROUNDOFF={FLOAT32_EPS!r}", f"-DBLIND_SPOT_SLOPE={BLIND_SPOT_SLOPE!r}",
                 f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}", f"-DNARROW_CONE={NARROW_CONE!r}",

@@ -1,0 +1,171 @@
+"""What fast mode's blind-spot test costs: the shade kernel alone, A/B against A/A.
+
+    .venv/bin/python bench/blind_spot.py [--runs 41] [--size 1920x1080] [--layers all|beauty]
+                                         [--scenes benchmark,wall,above,on] [--quick]
+
+For each scene, three shaders of the same traced hit buffer: A and A2, the fast program
+built without the test (PC_BLIND_SPOT 0, a second instance of the same program), and B, the
+fast program as it ships (the test, and float64 light geometry in the lanes that need it).
+Only the kernel is timed (OpenCL profiling events: no compilation, no host work), after two
+untimed launches; each round launches the three in a rotating order, so the machine's drift
+falls on all alike. A2 / A is the noise: what the same program measures against itself;
+B / A is the test's cost. Each ratio is the median over the rounds of the round's ratio, with
+the 5th-95th percentile of the rounds' ratios (the spread of one measurement) and the
+5th-95th percentile of that median over 2,000 resamplings of the rounds (bootstrap: how far
+the median itself moves by chance). B / A is within the noise when its median lies in A2 / A's
+bootstrap interval. Scenes:
+  benchmark  bench/workloads.py's covering scene (4 lights: directional, 2 point, spot);
+  wall       the same wall and lights without the sphere: flat and clear of every light,
+             so the program is built without the test (B is A's program);
+  hidden     the benchmark with its sphere behind the camera: the test compiled in (a
+             smooth mesh) and never firing (the test alone, on every lane);
+  above      a plane seen from straight above, a point light 1e-6 over it: every lane takes
+             the float64 path;
+  on         the same, the light exactly in the plane.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+from dataclasses import replace
+from pathlib import Path
+
+from phongcast.bench.workloads import covering_scene, trace
+
+import phongcast.opencl as ocl
+from phongcast import Camera, Light, Material, Scene, SceneObject
+from phongcast.layers import Layers
+
+
+class TimedShader(ocl.OpenCLShader):
+    """The fast shader with its KernelConfig's `overrides`, its launches timed by OpenCL's
+    profiling events (the kernel's own execution: no build, no host work)."""
+
+    def __init__(self, **overrides) -> None:
+        super().__init__(None, "fast")
+        cl = ocl._cl()
+        self.queue = cl.CommandQueue(
+            self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
+        self.overrides = overrides
+        self.events: list = []
+
+    def _bind(self, inputs) -> None:
+        fresh = self._inputs is not inputs
+        super()._bind(inputs)
+        if fresh:
+            self._config = replace(self._config, **self.overrides)
+
+    def _kernel_for(self, layers, visibility):
+        kernel, names = super()._kernel_for(layers, visibility)
+
+        def launch(*args):
+            event = kernel(*args)
+            self.events.append(event)
+            return event
+        return launch, names
+
+    def kernel_seconds(self, work, out) -> float:
+        self.shade(work.hits, work.inputs, out)
+        event = self.events.pop()
+        return (event.profile.end - event.profile.start) * 1e-9
+
+
+def wall_scene(width: int, height: int) -> Scene:
+    """covering_scene's wall and lights without the sphere: every light 3.5 or more above
+    the wall, and the wall flat: no test is compiled in (phongcast.blind_spot)."""
+    bench = covering_scene(width, height)
+    return replace(bench, objects=bench.objects[1:])
+
+
+def hidden_scene(width: int, height: int) -> Scene:
+    """covering_scene with its sphere behind the camera: the test is compiled in for every
+    point and spot light (a smooth mesh), and no lane in view is near a light."""
+    bench = covering_scene(width, height)
+    sphere = replace(bench.objects[0], translate=(0.0, 0.0, 10.0))
+    return replace(bench, objects=(sphere, *bench.objects[1:]))
+
+
+def overhead_scene(width: int, height: int, light_height: float) -> Scene:
+    """A plane seen from straight above (the eye 5 units up), one point light at the given
+    height over it, near the centre."""
+    return Scene(
+        path=Path("overhead.toml"), width=width, height=height,
+        camera=Camera(position=(0.0, 5.0, 0.0), look_at=(0.0, 0.0, 0.0), up=(0.0, 0.0, -1.0),
+                      fov=40.0),
+        materials={"floor": Material(diffuse=(0.8, 0.8, 0.8), specular=(0.5, 0.5, 0.5),
+                                     shininess=8.0)},
+        objects=(SceneObject(shape="plane", material="floor", shape_params={"size": 20.0}),),
+        lights=(Light(kind="point", position=(0.31, light_height, -0.17), intensity=1.0),),
+        ambient=(0.0, 0.0, 0.0))
+
+
+SCENES = {"benchmark": covering_scene, "wall": wall_scene, "hidden": hidden_scene,
+          "above": lambda w, h: overhead_scene(w, h, 1e-6),
+          "on": lambda w, h: overhead_scene(w, h, 0.0)}
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, round(q * (len(ordered) - 1))))]
+
+
+def median_interval(values: list[float], resamples: int = 2000) -> tuple[float, float]:
+    """The 5th and 95th percentiles of the median of `values` resampled with replacement."""
+    rng = random.Random(0)
+    medians = [statistics.median(rng.choices(values, k=len(values))) for _ in range(resamples)]
+    return percentile(medians, 0.05), percentile(medians, 0.95)
+
+
+def compare(name: str, width: int, height: int, layers: tuple[str, ...], runs: int) -> None:
+    work = trace(SCENES[name](width, height))
+    shaders = {"A": TimedShader(blind_spot=False), "A2": TimedShader(blind_spot=False),
+               "B": TimedShader()}
+    outs = {key: Layers.touched(width, height, layers) for key in shaders}
+    for key, shader in shaders.items():
+        for _ in range(2):  # build, first launch
+            shader.kernel_seconds(work, outs[key])
+    times: dict[str, list[float]] = {key: [] for key in shaders}
+    keys = list(shaders)
+    for i in range(runs):
+        for key in keys[i % 3:] + keys[:i % 3]:
+            times[key].append(shaders[key].kernel_seconds(work, outs[key]))
+    test = shaders["B"]._config.blind_spot
+    print(f"{name} {width}x{height} {','.join(layers)} ({runs} rounds; B "
+          f"{'with' if test else 'WITHOUT'} the test):")
+    for key in keys:
+        print(f"  {key:>2}: median {statistics.median(times[key]) * 1e3:7.2f} ms, "
+              f"min {min(times[key]) * 1e3:7.2f} ms")
+    ratios = {key: [t / a for t, a in zip(times[key], times["A"], strict=True)]
+              for key in ("A2", "B")}
+    for key, label in (("A2", "noise A2/A"), ("B", "cost   B/A")):
+        r = ratios[key]
+        low, high = median_interval(r)
+        print(f"  {label}: {statistics.median(r):.3f}x, median's 5-95% {low:.3f}-{high:.3f}, "
+              f"rounds' 5-95% {percentile(r, 0.05):.3f}-{percentile(r, 0.95):.3f}")
+    low, high = median_interval(ratios["A2"])
+    within = low <= statistics.median(ratios["B"]) <= high
+    print(f"  B/A {'within' if within else 'OUTSIDE'} the noise ({low:.3f}-{high:.3f})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=41, help="rounds (A, A2, B each)")
+    parser.add_argument("--size", default="1920x1080", help="WxH")
+    parser.add_argument("--layers", choices=["all", "beauty"], default="all")
+    parser.add_argument("--scenes", default=",".join(SCENES),
+                        help=f"comma-separated, of {', '.join(SCENES)}")
+    parser.add_argument("--quick", action="store_true", help="320x180, 5 rounds")
+    args = parser.parse_args()
+    width, height = (320, 180) if args.quick else (int(x) for x in args.size.split("x"))
+    runs = 5 if args.quick else args.runs
+    layers = Layers.DEFAULT if args.layers == "all" else ("beauty",)
+    for name in args.scenes.split(","):
+        if name not in SCENES:
+            parser.error(f"unknown scene {name!r}: choose from {', '.join(SCENES)}")
+        compare(name, width, height, layers, runs)
+
+
+if __name__ == "__main__":
+    main()

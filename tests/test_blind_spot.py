@@ -1,0 +1,142 @@
+"""Fast mode's blind spot (kernels/lights_at.h, phongcast.blind_spot): lights at and near
+surfaces that are not axis-aligned, the build-time rule that leaves the test out where no hit
+point can need it, and random flat scenes where that rule decides, every image against the
+float64 reference."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from conftest import trace_scene
+from phongcast import Camera, Light, Material, Scene, SceneObject
+from phongcast.accuracy import contract_error, contract_floor, tolerance
+from phongcast.blind_spot import blind_spot_rows
+from phongcast.layers import Layers
+from phongcast.opencl import KernelConfig
+
+LAYERS = ("beauty", *Layers.TERMS)
+TILT = (27.0, 0.0, 13.0)  # no axis along the plane's normal
+CENTRE = (0.3, -0.7, 0.2)
+
+
+def plane_scene(lights: tuple[Light, ...], rotate=TILT, size: float = 12.0,
+                objects: tuple[SceneObject, ...] = (), pixels: int = 40) -> Scene:
+    material = Material(diffuse=(0.7, 0.4, 0.2), specular=(0.6, 0.6, 0.6), shininess=5.0)
+    plane = SceneObject(shape="plane", shape_params={"size": size}, material="m",
+                        rotate=rotate, translate=CENTRE)
+    return Scene(path=Path("plane.toml"), width=pixels, height=pixels,
+                 camera=Camera(position=(0.5, 3.0, 4.0), look_at=(0.0, -0.5, 0.0), fov=60.0),
+                 materials={"m": material}, objects=(plane, *objects), lights=lights,
+                 ambient=(0.0, 0.0, 0.0))
+
+
+def on_the_plane(rotate=TILT, along: float = 0.4) -> tuple[np.ndarray, np.ndarray]:
+    """A world point of the plane `along` from its centre, in the plane of its float32 mesh
+    (which the shaders read), and the mesh's unit normal."""
+    g = trace_scene(plane_scene((), rotate, pixels=2)).geometry
+    corner = g.positions[g.faces[0, 0]].astype(np.float64) + np.asarray(g.eye)
+    normal = g.normals[g.faces[0, 0]].astype(np.float64)
+    normal /= np.linalg.norm(normal)
+    tangent = np.cross(normal, [0.0, 0.0, 1.0])
+    point = np.array(CENTRE) + along * tangent / np.linalg.norm(tangent)
+    return point - np.dot(point - corner, normal) * normal, normal
+
+
+def check(traced, precisions=("fast", "auto")) -> None:
+    """Every layer of every precision within its bound of the float64 reference."""
+    ref = traced.shade("numpy")
+    floor = contract_floor(traced.inputs)
+    for precision in precisions:
+        got = traced.shade("opencl", precision)
+        tol = tolerance(precision, traced.inputs)
+        for name in LAYERS:
+            err = contract_error(getattr(got, name), getattr(ref, name), floor)
+            assert err <= tol, f"{precision} {name}: error {err:.3g} > {tol:.3g}"
+
+
+@pytest.mark.parametrize("height", [0.0, 1e-7, 1e-5, 1e-3])
+def test_point_light_at_a_tilted_plane(height):
+    """A point light in, or just above, a plane no axis is normal to: float32's rounding of n
+    and l (u in each component) is not small against n.l = h/d there, so the lanes in the
+    blind spot take n.l from float64 n and l too. Float32 n.l was off by 22 (relative to the
+    image's largest value) with the light in the plane, 6.6e-4 at 1e-5 above it."""
+    point, normal = on_the_plane()
+    light = Light(kind="point", position=tuple(point + height * normal), intensity=2.0)
+    check(trace_scene(plane_scene((light,))))
+
+
+def test_a_flat_scene_clear_of_its_lights_has_no_test():
+    """A wall (flat: one normal at all its corners) with point and spot lights well above it:
+    no hit point can be in their blind spots, so the program is built without the test (the
+    same program as a scene without point lights), and the image is right."""
+    lights = (Light(kind="point", position=(0.0, 3.0, 0.0), intensity=4.0),
+              Light(kind="spot", position=(1.0, 3.5, 0.5), direction=(0.0, -1.0, 0.0),
+                    inner_angle=15.0, outer_angle=35.0, intensity=6.0))
+    traced = trace_scene(plane_scene(lights, rotate=(0.0, 0.0, 0.0)))
+    assert blind_spot_rows(traced.inputs) == ()
+    assert not KernelConfig.for_inputs(traced.inputs, "fast").blind_spot
+    check(traced)
+
+
+def test_what_keeps_the_test():
+    """A light near a flat plane, and any light with a smooth mesh in the scene (its
+    terminator can pass through the light), keep it; directional lights never have one."""
+    near = Light(kind="point", position=(0.0, -0.65, 0.0), intensity=1.0)
+    far = Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0)
+    sun = Light(kind="directional", direction=(0.0, -1.0, 0.0))
+    flat = (0.0, 0.0, 0.0)
+    assert blind_spot_rows(trace_scene(plane_scene((sun, near, far), flat)).inputs) == (1,)
+    sphere = SceneObject(shape="sphere", shape_params={"radius": 0.5, "subdivisions": 2},
+                         material="m", translate=(0.0, 5.0, -20.0))
+    inputs = trace_scene(plane_scene((sun, near, far), flat, objects=(sphere,))).inputs
+    assert blind_spot_rows(inputs) == (1, 2)
+    assert KernelConfig.for_inputs(inputs, "fast").blind_rows == (1, 2)
+    assert KernelConfig.for_inputs(inputs, "accurate").blind_rows == ()
+
+
+@settings(max_examples=20, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(height=st.one_of(st.sampled_from([0.0, 0.5, 1.0, 2.0, 5.0]),
+                        st.floats(-7, 1).map(lambda e: 10.0 ** e)),
+       along=st.floats(-2, 2), size=st.sampled_from([4.0, 12.0, 40.0]),
+       tilt=st.sampled_from([(0.0, 0.0, 0.0), TILT]), kind=st.sampled_from(["point", "spot"]))
+def test_random_flat_scenes(height, along, size, tilt, kind):
+    """Lights from in the plane to far above it, over planes small and large (a large plane
+    has hit points far from the eye, where D is larger, and corners far from its hit points),
+    tilted or not: whether the rule leaves the test in or out, fast mode holds its bound and
+    auto 1e-5."""
+    point, normal = on_the_plane(tilt, along)
+    position = tuple(point + height * normal)
+    light = (Light(kind="point", position=position, intensity=3.0) if kind == "point" else
+             Light(kind="spot", position=position, direction=tuple(-normal), inner_angle=20.0,
+                   outer_angle=80.0, intensity=3.0))
+    check(trace_scene(plane_scene((light,), tilt, size=size, pixels=24)))
+
+
+@pytest.mark.xfail(strict=True, reason="open: a directional light grazing a tilted plane; "
+                   "float32 n.l is off by u in each component against n.l of 1e-5 (measured "
+                   "3.2e-3 in fast and auto), and no test covers directional lights")
+def test_directional_light_grazing_a_tilted_plane():
+    """A directional light 1e-5 rad above a tilted plane's horizon, the only light: the
+    diffuse image is faint everywhere, so the contract is relative at every pixel."""
+    _, normal = on_the_plane()
+    tangent = np.cross(normal, [0.0, 0.0, 1.0])
+    tangent /= np.linalg.norm(tangent)
+    light = Light(kind="directional", direction=tuple(-tangent - 1e-5 * normal))
+    check(trace_scene(plane_scene((light,))))
+
+
+
+@pytest.mark.xfail(strict=True, reason="open: D = u (4 |p| + |L|) assumes a triangle's corners "
+                   "near its hit points; a plane of 2 triangles 200 wide rounds p by u times its "
+                   "corners (about 100), and auto's float32 specular is off by 1.04e-5 at sh = 5")
+def test_point_light_over_a_very_large_plane():
+    """A point light 1 above a 200-wide plane (two triangles), shininess 5 (float32 in auto)."""
+    point, normal = on_the_plane((0.0, 0.0, 0.0), 0.0)
+    light = Light(kind="point", position=tuple(point + normal), intensity=3.0)
+    check(trace_scene(plane_scene((light,), (0.0, 0.0, 0.0), size=200.0, pixels=24)))
