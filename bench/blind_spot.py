@@ -149,7 +149,7 @@ def compare(name: str, width: int, height: int, layers: tuple[str, ...], runs: i
     print(f"  B/A {'within' if within else 'OUTSIDE'} the noise ({low:.3f}-{high:.3f})")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=41, help="rounds (A, A2, B each)")
     parser.add_argument("--size", default="1920x1080", help="WxH")
@@ -157,7 +157,7 @@ def main() -> None:
     parser.add_argument("--scenes", default=",".join(SCENES),
                         help=f"comma-separated, of {', '.join(SCENES)}")
     parser.add_argument("--quick", action="store_true", help="320x180, 5 rounds")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     width, height = (320, 180) if args.quick else (int(x) for x in args.size.split("x"))
     runs = 5 if args.quick else args.runs
     layers = Layers.DEFAULT if args.layers == "all" else ("beauty",)
@@ -165,7 +165,8 @@ def main() -> None:
         if name not in SCENES:
             parser.error(f"unknown scene {name!r}: choose from {', '.join(SCENES)}")
         compare(name, width, height, layers, runs)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
