@@ -40,11 +40,11 @@ from phongcast.layers import Layers
 
 
 class TimedShader(ocl.OpenCLShader):
-    """The fast shader with its KernelConfig's `overrides`, its launches timed by OpenCL's
-    profiling events (the kernel's own execution: no build, no host work)."""
+    """A shader (fast by default) with its KernelConfig's `overrides`, its launches timed by
+    OpenCL's profiling events (the kernel's own execution: no build, no host work)."""
 
-    def __init__(self, **overrides) -> None:
-        super().__init__(None, "fast")
+    def __init__(self, precision: str = "fast", **overrides) -> None:
+        super().__init__(None, precision)
         cl = ocl._cl()
         self.queue = cl.CommandQueue(
             self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
