@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import trace_scene
-from phongcast import Camera, Light, Material, Scene, SceneObject
+from phongcast import Camera, Light, Material, Scene, SceneObject, blind_spot
 from phongcast.accuracy import contract_error, contract_floor, tolerance
 from phongcast.blind_spot import blind_spot_rows
 from phongcast.layers import Layers
@@ -97,6 +97,15 @@ def test_what_keeps_the_test():
     assert blind_spot_rows(inputs) == (1, 2)
     assert KernelConfig.for_inputs(inputs, "fast").blind_rows == (1, 2)
     assert KernelConfig.for_inputs(inputs, "accurate").blind_rows == ()
+
+
+def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
+    """The rule does not look at meshes above LARGEST triangles: the test stays."""
+    light = Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0)
+    inputs = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0))).inputs
+    assert blind_spot_rows(inputs) == ()
+    monkeypatch.setattr(blind_spot, "LARGEST", len(inputs.geometry.faces) - 1)
+    assert blind_spot_rows(inputs) == (0,)
 
 
 @settings(max_examples=20, deadline=None, derandomize=True, database=None,

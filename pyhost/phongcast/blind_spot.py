@@ -19,7 +19,7 @@ exactly; every other light keeps it.
 So a light needs no test when every triangle is flat and clear of it at its corners, by both
 bounds (with 1% to spare for float32's rounding of h and d): walls, floors, boxes and
 flat-shaded meshes away from the light. Any smooth mesh in the scene keeps the test for every
-point and spot light.
+point and spot light, and so does a mesh of more than LARGEST triangles (not looked at).
 """
 
 from __future__ import annotations
@@ -29,19 +29,27 @@ import numpy as np
 from .accuracy import BLIND_SPOT_SLOPE, FLOAT32_EPS, GRAZING_SLOPE
 from .tables import L_POSITION, ShadingInputs
 
-CHUNK = 1 << 18  # triangles at a time: the corners in float64 are 72 bytes a triangle
+CHUNK = 1 << 16  # triangles at a time: the corners in float64 are 72 bytes a triangle
 SPARE = 1.01  # the margin for float32's rounding of h and d
+# Above this many triangles the test is kept without looking: the rule costs about 0.2 us a
+# triangle and light on the host at every bind, and a flat mesh that large is rare.
+LARGEST = 1 << 18
 
 
 def flat_normals(inputs: ShadingInputs) -> np.ndarray | None:
-    """(F, 3) float64: each triangle's normal if every triangle is flat, else None."""
+    """(F, 3) float64: each triangle's normal if every triangle is flat, else None (found in
+    the first chunk that has a curved triangle: a smooth mesh costs one chunk)."""
     g = inputs.geometry
-    corners = g.normals[g.faces]  # (F, 3, 3)
-    n = corners[:, 0]
-    same = (corners[:, 1] == n).all(axis=1) & (corners[:, 2] == n).all(axis=1)
-    if not (same & (n != 0).any(axis=1)).all():  # a zero normal: the geometric one stands in
-        return None
-    return n.astype(np.float64) / np.linalg.norm(n.astype(np.float64), axis=1)[:, None]
+    normals = []
+    for start in range(0, len(g.faces), CHUNK):
+        corners = g.normals[g.faces[start:start + CHUNK]]  # (f, 3, 3)
+        n = corners[:, 0]
+        same = (corners[:, 1] == n).all(axis=1) & (corners[:, 2] == n).all(axis=1)
+        if not (same & (n != 0).any(axis=1)).all():  # a zero normal: the geometric one
+            return None
+        normals.append(n.astype(np.float64))
+    n = np.concatenate(normals)
+    return n / np.linalg.norm(n, axis=1)[:, None]
 
 
 def blind_spot_rows(inputs: ShadingInputs) -> tuple[int, ...]:
@@ -51,6 +59,8 @@ def blind_spot_rows(inputs: ShadingInputs) -> tuple[int, ...]:
     g = inputs.geometry
     if not positional or not len(g.faces):
         return ()
+    if len(g.faces) > LARGEST:
+        return positional
     normals = flat_normals(inputs)
     if normals is None:
         return positional
