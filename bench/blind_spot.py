@@ -1,7 +1,7 @@
 """What fast mode's blind-spot test costs: the shade kernel alone, A/B against A/A.
 
     .venv/bin/python bench/blind_spot.py [--runs 41] [--size 1920x1080] [--layers all|beauty]
-                                         [--scenes benchmark,wall,above,on] [--quick]
+                                         [--scenes benchmark,wall,hidden,above,on] [--quick]
 
 For each scene, three shaders of the same traced hit buffer: A and A2, the fast program
 built without the test (PC_BLIND_SPOT 0, a second instance of the same program), and B, the
