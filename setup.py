@@ -32,6 +32,7 @@ class ZigBuildExt(build_ext):
         return []  # not a CPython module: no PyInit_ to export
 
 
-setup(ext_modules=[Extension("phongcast._embree_packets", ["pyhost/phongcast/embree_packets.c"],
+setup(ext_modules=[Extension("phongcast._embree_packets", ["pyhost/phongcast/embree_packets.c",
+                                                         "pyhost/phongcast/refine.c"],
                              optional=True)],
       cmdclass={"build_ext": ZigBuildExt})

@@ -27,6 +27,7 @@ import math
 import os
 import threading
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
@@ -38,7 +39,7 @@ from .buffers import aligned_empty
 from .camera import CameraFrame
 
 SHIM_NAME = "_embree_packets"
-ABI_VERSION = 3  # PC_ABI_VERSION of embree_packets.c
+ABI_VERSION = 4  # PC_ABI_VERSION of embree_packets.c
 PACKET_WORDS = 32  # PC_WORDS of embree_packets.c: 32-bit words a lane in its packet buffer
 ENVIRONMENT = "PHONGCAST_PACKETS"  # "0": embreex's loop, no native code loaded
 
@@ -67,6 +68,10 @@ W_DIR_Z, W_TFAR, W_MASK, W_ID, W_U, W_V, W_PRIM, W_GEOM = 6, 8, 9, 10, 15, 16, 1
 BUILD_QUALITY = RTC_BUILD_QUALITY_LOW
 TILE = (4, 4)  # packet of 4 x 4 pixels: faster than 8 x 2 and 16 x 1 (measured)
 BAND_ROWS = 8  # rows a thread takes from the shared counter at a time
+# pixels of sub-pixel samples a thread takes at a time: a multiple of 16, so that each packet
+# holds the same 16 samples whichever thread traces it, and a tile (whole blocks of 16
+# pixels) starts a packet
+SAMPLE_CHUNK = 64
 
 
 class PacketWarning(RuntimeWarning):
@@ -198,6 +203,19 @@ def load_shim(path: Path) -> ctypes.CDLL:
     shim.pc_occluded.argtypes = [p, p, ctypes.c_long, p, p, p, ctypes.c_uint, p]
     shim.pc_directions.restype = None
     shim.pc_directions.argtypes = [ctypes.POINTER(ShimCamera), i, i, i, i, p, p]
+    shim.pc_trace_samples.restype = ctypes.c_long
+    shim.pc_trace_samples.argtypes = [p, p, ctypes.POINTER(ShimCamera), i, i, p, i, i,
+                                      ctypes.c_uint, p, i, ctypes.c_uint, p, p, p, p]
+    shim.pc_sample_rays.restype = None
+    shim.pc_sample_rays.argtypes = [ctypes.POINTER(ShimCamera), i, i, p, i, i, ctypes.c_uint,
+                                    p, p, p]
+    # refine.c, in the same library
+    shim.pc_discontinuities.restype = i
+    shim.pc_discontinuities.argtypes = [p, p, i, i, p, p, p]
+    shim.pc_refine_scratch.restype = ctypes.c_long
+    shim.pc_refine_scratch.argtypes = [i]
+    shim.pc_face_normals.restype = None
+    shim.pc_face_normals.argtypes = [p, p, ctypes.c_long, ctypes.c_long, p]
     if (shim.pc_abi_version(), shim.pc_packet_words()) != (ABI_VERSION, PACKET_WORDS):
         raise NativeUnavailable(f"{path.name} has another interface than this module")
     return shim
@@ -221,27 +239,37 @@ class PacketTracer:
         Python threads makes one call into the shim (ctypes releases the GIL), which takes
         bands of BAND_ROWS rows from a counter they share until the image is done."""
         width, height = frame.width, frame.height
-        counter = aligned_empty(32, np.int32)  # a cache line of its own
-        counter[0] = 0
         camera = ShimCamera.of(frame)
-        arguments = (self.embree.intersect16, scene.scene, ctypes.byref(camera), width, height,
-                     counter.ctypes.data, height, BAND_ROWS, *TILE, RTC_RAY_QUERY_FLAG_COHERENT)
         pointers = tuple(a.ctypes.data for a in out)
-        threads = max(1, min(threads, -(-height // BAND_ROWS)))
-        traced = [0] * threads
 
-        def work(i: int) -> None:
+        def trace(counter: int) -> int:
             scratch = np.empty(4 * width, np.float32)  # the column terms, one per thread
-            traced[i] = self.shim.pc_trace_primary(*arguments, scratch.ctypes.data, *pointers)
+            return self.shim.pc_trace_primary(
+                self.embree.intersect16, scene.scene, ctypes.byref(camera), width, height,
+                counter, height, BAND_ROWS, *TILE, RTC_RAY_QUERY_FLAG_COHERENT,
+                scratch.ctypes.data, *pointers)
 
-        workers = [threading.Thread(target=work, args=(i,)) for i in range(1, threads)]
-        for worker in workers:
-            worker.start()
-        work(0)
-        for worker in workers:
-            worker.join()
-        if min(traced) < 0 or sum(traced) != width * height:
-            raise RuntimeError(f"the packet tracer traced {traced} of {width * height} rays")
+        _on_threads(trace, min(threads, -(-height // BAND_ROWS)), width * height)
+
+    def trace_samples(self, scene: NativeScene, frame: CameraFrame, pixels: np.ndarray, k: int,
+                      seed: int, out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                      threads: int) -> None:
+        """Writes t, prim, u, v (as `trace`) of the k x k samples of each of `pixels` (flat
+        indices, int64, C-contiguous) into `out` (arrays of len(pixels) k k), pixel-major:
+        the positions of samples.SamplePattern(k) with its seed, made by the shim in C (bit
+        for bit, the self-check compares their rays) and traced 16 at a time, on `threads`
+        threads taking SAMPLE_CHUNK pixels at a time from a counter they share."""
+        camera = ShimCamera.of(frame)
+        pointers = tuple(a.ctypes.data for a in out)
+        count = len(pixels)
+
+        def trace(counter: int) -> int:
+            return self.shim.pc_trace_samples(
+                self.embree.intersect16, scene.scene, ctypes.byref(camera), frame.width,
+                frame.height, pixels.ctypes.data, count, k, seed, counter, SAMPLE_CHUNK,
+                RTC_RAY_QUERY_FLAG_COHERENT, *pointers)
+
+        _on_threads(trace, min(threads, -(-count // SAMPLE_CHUNK)), count * k * k)
 
     def occluded(self, scene: NativeScene, origins: np.ndarray, directions: np.ndarray,
                  tfar: np.ndarray) -> np.ndarray:
@@ -259,6 +287,18 @@ class PacketTracer:
             raise RuntimeError(f"the packet tracer traced {done} of {len(origins)} rays")
         return blocked
 
+    def sample_rays(self, frame: CameraFrame, pixels: np.ndarray, k: int, seed: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The positions x, y (float64) and directions ((n, 3) float32) of the samples
+        `trace_samples` traces, by the shim's arithmetic."""
+        pixels = np.ascontiguousarray(pixels, dtype=np.int64)
+        n = len(pixels) * k * k
+        x, y, d = np.empty(n), np.empty(n), np.empty((n, 3), np.float32)
+        self.shim.pc_sample_rays(ctypes.byref(ShimCamera.of(frame)), frame.width, frame.height,
+                                 pixels.ctypes.data, len(pixels), k, seed, x.ctypes.data,
+                                 y.ctypes.data, d.ctypes.data)
+        return x, y, d
+
     def directions(self, frame: CameraFrame) -> np.ndarray:
         """The shim's rays of every pixel, (n, 3) float32, as CameraFrame.directions lays
         them out."""
@@ -267,6 +307,28 @@ class PacketTracer:
         self.shim.pc_directions(ctypes.byref(ShimCamera.of(frame)), frame.width, frame.height,
                                 0, frame.height, scratch.ctypes.data, out.ctypes.data)
         return out
+
+
+def _on_threads(trace: Callable[[int], int], threads: int, rays: int) -> None:
+    """Calls trace(counter address) on `threads` Python threads at once (one of them this
+    one), the counter zeroed on a cache line of its own, and checks that they traced `rays`
+    rays between them."""
+    counter = aligned_empty(32, np.int32)
+    counter[0] = 0
+    threads = max(1, threads)
+    traced = [0] * threads
+
+    def work(i: int) -> None:
+        traced[i] = trace(counter.ctypes.data)
+
+    workers = [threading.Thread(target=work, args=(i,)) for i in range(1, threads)]
+    for worker in workers:
+        worker.start()
+    work(0)
+    for worker in workers:
+        worker.join()
+    if min(traced) < 0 or sum(traced) != rays:
+        raise RuntimeError(f"the packet tracer traced {traced} of {rays} rays")
 
 
 def probe_hit_layout(embree: Embree) -> int:
@@ -309,6 +371,9 @@ def probe_hit_layout(embree: Embree) -> int:
     return top
 
 
+SELF_CHECK_SEED = 12345  # any: the check compares the shim's rays at its own positions
+
+
 def check_frame() -> CameraFrame:
     """A 40 x 25 image (1000 rays) of the self-check's cylinder, from the origin down +z."""
     forward, up = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
@@ -337,6 +402,15 @@ def self_check(tracer: PacketTracer) -> None:
     directions = frame.directions(0, frame.height)
     if not np.array_equal(tracer.directions(frame).view(np.uint32), directions.view(np.uint32)):
         raise NativeUnavailable("its rays differ from CameraFrame.directions")
+    # Sub-pixel samples (3 x 3 in every 7th pixel): at the shim's positions, which must lie
+    # in their pixels, the rays of CameraFrame.directions_at (tests/test_packets.py compares
+    # the positions with samples.SamplePattern's, which this module is below)
+    pixels = np.arange(0, frame.width * frame.height, 7)
+    x, y, d = tracer.sample_rays(frame, pixels, 3, SELF_CHECK_SEED)
+    px, py = np.repeat(pixels % frame.width, 9), np.repeat(pixels // frame.width, 9)
+    if not (np.array_equal(d.view(np.uint32), frame.directions_at(x, y).view(np.uint32))
+            and np.all((x >= px) & (x < px + 1) & (y >= py) & (y < py + 1))):
+        raise NativeUnavailable("its sample rays differ from CameraFrame.directions_at")
     n = frame.width * frame.height
     ours = (np.empty(n, np.float32), np.empty(n, np.int32), np.empty(n, np.float32),
             np.empty(n, np.float32))

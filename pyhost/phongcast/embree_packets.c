@@ -14,9 +14,11 @@
  * rounded to float; the direction is then ((f + x r) + y u) * (1 / sqrt((1 + x x) + y y)) in
  * float, per component. Build with floating-point contraction off (-ffp-contract=off): an
  * FMA would change the last bit (setup.py does; phongcast.embree checks it at start).
+ * Sub-pixel samples (pc_trace_samples) are made the same way from the positions of
+ * phongcast.samples.SamplePattern, which the shim computes by the same hash, bit for bit.
  */
 
-#define PC_ABI_VERSION 3
+#define PC_ABI_VERSION 4
 
 typedef unsigned long pc_size_t;
 
@@ -80,10 +82,10 @@ int pc_abi_version(void) { return PC_ABI_VERSION; }
 
 int pc_packet_words(void) { return PC_WORDS; }
 
-/* x of the centre of pixel column i, as NumPy computes
- * ((2 * (arange(W) + 0.5) / W - 1) * h * W / H).astype(float32). */
-static float pixel_x(int i, int width, int height, double h) {
-    double a = 2.0 * ((double)i + 0.5);
+/* x on the image plane of the image point x (pixel units), as NumPy computes
+ * ((2 * x / W - 1) * h * W / H).astype(float32) (CameraFrame.directions_at). */
+static float image_x(double x, int width, int height, double h) {
+    double a = 2.0 * x;
     a = a / (double)width;
     a = a - 1.0;
     a = a * h;
@@ -92,13 +94,24 @@ static float pixel_x(int i, int width, int height, double h) {
     return (float)a;
 }
 
-/* y of the centre of pixel row j: ((1 - 2 * (arange(row0, row1) + 0.5) / H) * h). */
-static float pixel_y(int j, int height, double h) {
-    double a = 2.0 * ((double)j + 0.5);
+/* y on the image plane of the image point y: ((1 - 2 * y / H) * h).astype(float32). */
+static float image_y(double y, int height, double h) {
+    double a = 2.0 * y;
     a = a / (double)height;
     a = 1.0 - a;
     a = a * h;
     return (float)a;
+}
+
+/* x of the centre of pixel column i, as CameraFrame.directions computes
+ * ((2 * (arange(W) + 0.5) / W - 1) * h * W / H).astype(float32): i + 0.5 is exact. */
+static float pixel_x(int i, int width, int height, double h) {
+    return image_x((double)i + 0.5, width, height, h);
+}
+
+/* y of the centre of pixel row j: ((1 - 2 * (arange(row0, row1) + 0.5) / H) * h). */
+static float pixel_y(int j, int height, double h) {
+    return image_y((double)j + 0.5, height, h);
 }
 
 /* Column terms of the direction, for columns [0, width): per column c, xs[4c..4c+3] =
@@ -113,6 +126,57 @@ static void column_terms(const struct pc_camera* cam, int width, int height, flo
         o[1] = cam->forward[0] + x * cam->right[0];
         o[2] = cam->forward[1] + x * cam->right[1];
         o[3] = cam->forward[2] + x * cam->right[2];
+    }
+}
+
+/* Zeroes args and the packet and sets what Embree only reads: origin and tnear 0, time 0,
+ * mask all ones, id the lane, flags 0; args.flags = query_flags (RTCIntersectArguments:
+ * RTC_RAY_QUERY_FLAG_COHERENT is 1 << 16), every feature on. */
+static void packet_begin(unsigned int* pku, struct pc_intersect_args* args,
+                         unsigned int query_flags) {
+    char* a = (char*)args;
+    int k;
+    for (k = 0; k < (int)sizeof *args; k++) a[k] = 0;
+    args->flags = query_flags;
+    args->feature_mask = 0xFFFFFFFFu; /* RTC_FEATURE_FLAG_ALL */
+    for (k = 0; k < PC_WORDS * 16; k++) pku[k] = 0;
+    for (k = 0; k < 16; k++) {
+        pku[W_MASK * 16 + k] = 0xFFFFFFFFu;
+        pku[W_ID * 16 + k] = (unsigned int)k;
+    }
+}
+
+static float infinity(void) {
+    union pc_bits b;
+    b.u = 0x7F800000u;
+    return b.f;
+}
+
+/* Lane k of the packet made ready for a ray along d: no hit yet, up to +inf. */
+static void lane_ray(float* pk, int k, float dx, float dy, float dz) {
+    unsigned int* pku = (unsigned int*)pk;
+    pk[W_DIR_X * 16 + k] = dx;
+    pk[W_DIR_Y * 16 + k] = dy;
+    pk[W_DIR_Z * 16 + k] = dz;
+    pk[W_TFAR * 16 + k] = infinity();
+    pku[W_GEOM * 16 + k] = INVALID_ID;
+    pku[W_INST * 16 + k] = INVALID_ID;
+}
+
+/* Lane k's hit into item p of t (+inf on a miss), prim (-1), u, v (0). */
+static void store_hit(const float* pk, int k, long p, float* t, int* prim, float* u,
+                      float* v) {
+    const unsigned int* pku = (const unsigned int*)pk;
+    if (pku[W_GEOM * 16 + k] != INVALID_ID) {
+        t[p] = pk[W_TFAR * 16 + k];
+        prim[p] = (int)pku[W_PRIM * 16 + k];
+        u[p] = pk[W_U * 16 + k];
+        v[p] = pk[W_V * 16 + k];
+    } else {
+        t[p] = infinity();
+        prim[p] = -1;
+        u[p] = 0.0f;
+        v[p] = 0.0f;
     }
 }
 
@@ -143,10 +207,8 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
     char packet_raw[PC_WORDS * 16 * 4 + 64];
     char valid_raw[16 * 4 + 64];
     float* pk = (float*)(((pc_size_t)packet_raw + 63) & ~(pc_size_t)63);
-    unsigned int* pku = (unsigned int*)pk;
     int* valid = (int*)(((pc_size_t)valid_raw + 63) & ~(pc_size_t)63);
     struct pc_intersect_args args;
-    union pc_bits inf_bits;
     float ys[4 * 16];
     float ux = cam->up[0], uy = cam->up[1], uz = cam->up[2];
     double h = cam->tan_half_fov;
@@ -156,19 +218,7 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
     if (tile_w <= 0 || tile_h <= 0 || tile_w * tile_h != 16 || width <= 0 || height <= 0 ||
         row1 > height || band_rows <= 0 || band_rows % tile_h)
         return -1;
-    inf_bits.u = 0x7F800000u;
-    {
-        char* a = (char*)&args;
-        for (k = 0; k < (int)sizeof args; k++) a[k] = 0;
-    }
-    args.flags = query_flags;
-    args.feature_mask = 0xFFFFFFFFu; /* RTC_FEATURE_FLAG_ALL */
-    /* What Embree only reads stays as set here: origin, tnear, time, mask, id, flags. */
-    for (k = 0; k < PC_WORDS * 16; k++) pku[k] = 0;
-    for (k = 0; k < 16; k++) {
-        pku[W_MASK * 16 + k] = 0xFFFFFFFFu;
-        pku[W_ID * 16 + k] = (unsigned int)k;
-    }
+    packet_begin((unsigned int*)pk, &args, query_flags);
     column_terms(cam, width, height, scratch);
 
     while ((band0 = grab_rows(next_row, band_rows)) < row1) {
@@ -190,12 +240,8 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                     for (c = 0; c < tile_w; c++, k++) {
                         const float* xc = scratch + 4 * (tx + c < width ? tx + c : width - 1);
                         float inv = 1.0f / __builtin_sqrtf(xc[0] + yr[0]);
-                        pk[W_DIR_X * 16 + k] = (xc[1] + yr[1]) * inv;
-                        pk[W_DIR_Y * 16 + k] = (xc[2] + yr[2]) * inv;
-                        pk[W_DIR_Z * 16 + k] = (xc[3] + yr[3]) * inv;
-                        pk[W_TFAR * 16 + k] = inf_bits.f;
-                        pku[W_GEOM * 16 + k] = INVALID_ID;
-                        pku[W_INST * 16 + k] = INVALID_ID;
+                        lane_ray(pk, k, (xc[1] + yr[1]) * inv, (xc[2] + yr[2]) * inv,
+                                 (xc[3] + yr[3]) * inv);
                         if (row_ok && tx + c < width) {
                             valid[k] = -1;
                             lanes++;
@@ -210,19 +256,7 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                 for (r = 0; r < tile_h; r++) {
                     long row = (long)(ty + r) * width;
                     for (c = 0; c < tile_w; c++, k++) {
-                        long p = row + tx + c;
-                        if (!valid[k]) continue;
-                        if (pku[W_GEOM * 16 + k] != INVALID_ID) {
-                            t[p] = pk[W_TFAR * 16 + k];
-                            prim[p] = (int)pku[W_PRIM * 16 + k];
-                            u[p] = pk[W_U * 16 + k];
-                            v[p] = pk[W_V * 16 + k];
-                        } else {
-                            t[p] = inf_bits.f;
-                            prim[p] = -1;
-                            u[p] = 0.0f;
-                            v[p] = 0.0f;
-                        }
+                        if (valid[k]) store_hit(pk, k, row + tx + c, t, prim, u, v);
                     }
                 }
             }
@@ -250,6 +284,105 @@ void pc_directions(const struct pc_camera* cam, int width, int height, int row0,
             d[1] = (xc[2] + yy_) * inv;
             d[2] = (xc[3] + yz) * inv;
         }
+    }
+}
+
+/* Sub-pixel samples: the positions of phongcast.samples.SamplePattern (sample j of a pixel in
+ * stratum (j mod k, j div k), jittered by a counter-based hash of (pixel, j) keyed by the
+ * seed), the rays of CameraFrame.directions_at, bit for bit. */
+
+/* samples._mix: the "lowbias32" finalizer; unsigned arithmetic wraps as NumPy's uint32. */
+static unsigned int mix32(unsigned int z) {
+    z ^= z >> 16;
+    z *= 0x7FEB352Du;
+    z ^= z >> 15;
+    z *= 0x846CA68Bu;
+    return z ^ (z >> 16);
+}
+
+/* samples._unit: the top 24 bits as a float in [0, 1), exactly. */
+static float unit24(unsigned int z) { return (float)(z >> 8) * (1.0f / 16777216.0f); }
+
+/* Sample j of the k x k samples of pixel `pixel` (flat, row-major in a width-wide image) in
+ * pixel units, in double as SamplePattern.positions: px + (j mod k + u) / k, the same for y
+ * with v; u, v = samples.jitter(pixel, j); one sample (k = 1) is the pixel centre. */
+static void sample_position(long pixel, int j, int k, int width, unsigned int seed,
+                            double* x, double* y) {
+    double px = (double)(pixel % width), py = (double)(pixel / width);
+    unsigned int z;
+    if (k == 1) {
+        *x = px + 0.5;
+        *y = py + 0.5;
+        return;
+    }
+    z = mix32(mix32((unsigned int)pixel ^ seed) + (unsigned int)j * 0x9E3779B9u);
+    *x = px + ((double)(j % k) + (double)unit24(z)) / (double)k;
+    *y = py + ((double)(j / k) + (double)unit24(mix32(z ^ seed))) / (double)k;
+}
+
+/* The unit direction through image point (x, y), as CameraFrame.directions_at:
+ * ((f + x r) + y u) * (1 / sqrt((1 + x x) + y y)) in float, x and y on the image plane. */
+static void sample_direction(const struct pc_camera* cam, int width, int height, double x,
+                             double y, float* d) {
+    float xi = image_x(x, width, height, cam->tan_half_fov);
+    float yi = image_y(y, height, cam->tan_half_fov);
+    float inv = 1.0f / __builtin_sqrtf((1.0f + xi * xi) + yi * yi);
+    int c;
+    for (c = 0; c < 3; c++)
+        d[c] = ((cam->forward[c] + xi * cam->right[c]) + yi * cam->up[c]) * inv;
+}
+
+/* Traces the k x k samples of each of pixels[0..count) (flat indices into a width x height
+ * image), pixel-major: sample j of pixels[i] is item i k k + j of t (+inf on a miss), prim
+ * (-1), u, v (0). The pixels come in chunks of `chunk` from *next_pixel on, which the threads
+ * calling this at once share (taken atomically); the samples go 16 consecutive ones to a
+ * packet (one pixel's 16 at k = 4: coherent rays), and with chunk k k a multiple of 16 every
+ * packet holds the same samples whichever thread traces it. Returns the number of rays
+ * traced, or a negative number on bad arguments. */
+long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct pc_camera* cam,
+                      int width, int height, const long* pixels, int count, int k,
+                      unsigned int seed, int* next_pixel, int chunk, unsigned int query_flags,
+                      float* t, int* prim, float* u, float* v) {
+    char packet_raw[PC_WORDS * 16 * 4 + 64];
+    char valid_raw[16 * 4 + 64];
+    float* pk = (float*)(((pc_size_t)packet_raw + 63) & ~(pc_size_t)63);
+    int* valid = (int*)(((pc_size_t)valid_raw + 63) & ~(pc_size_t)63);
+    struct pc_intersect_args args;
+    long per = (long)k * k, traced = 0, s, s1;
+    int p0, lane;
+
+    if (width <= 0 || height <= 0 || count < 0 || k <= 0 || chunk <= 0) return -1;
+    packet_begin((unsigned int*)pk, &args, query_flags);
+    while ((p0 = grab_rows(next_pixel, chunk)) < count) {
+        s1 = (long)(p0 + chunk < count ? p0 + chunk : count) * per;
+        for (s = (long)p0 * per; s < s1; s += 16) {
+            int lanes = s1 - s < 16 ? (int)(s1 - s) : 16;
+            for (lane = 0; lane < 16; lane++) {
+                long i = s + (lane < lanes ? lane : 0); /* a spare lane repeats the first */
+                double x, y;
+                float d[3];
+                sample_position(pixels[i / per], (int)(i % per), k, width, seed, &x, &y);
+                sample_direction(cam, width, height, x, y, d);
+                lane_ray(pk, lane, d[0], d[1], d[2]);
+                valid[lane] = lane < lanes ? -1 : 0;
+            }
+            intersect16(valid, scene, pk, &args);
+            for (lane = 0; lane < lanes; lane++) store_hit(pk, lane, s + lane, t, prim, u, v);
+            traced += lanes;
+        }
+    }
+    return traced;
+}
+
+/* The positions (x, y, count k k each) and directions (count k k x 3) of the samples
+ * pc_trace_samples traces, by the same arithmetic: lets the Python side check them against
+ * SamplePattern.positions and CameraFrame.directions_at bit for bit. */
+void pc_sample_rays(const struct pc_camera* cam, int width, int height, const long* pixels,
+                    int count, int k, unsigned int seed, double* x, double* y, float* dirs) {
+    long per = (long)k * k, i;
+    for (i = 0; i < count * per; i++) {
+        sample_position(pixels[i / per], (int)(i % per), k, width, seed, x + i, y + i);
+        sample_direction(cam, width, height, x[i], y[i], dirs + 3 * i);
     }
 }
 

@@ -166,3 +166,19 @@ def trace_samples(tracer: Tracer, frame: CameraFrame, x: np.ndarray, y: np.ndarr
     with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
         list(pool.map(trace_band, range(0, len(x), BAND_SAMPLES)))
     return hits
+
+
+def trace_pixel_samples(tracer: Tracer, frame: CameraFrame, pixels: np.ndarray, k: int,
+                        seed: int, threads: int | None = None) -> HitBuffer:
+    """The k x k samples of each of `pixels` (flat indices), pixel-major, at the positions of
+    samples.SamplePattern(k) keyed by `seed`, made and traced by the native packet tracer
+    (tracer.native must be there; elsewhere `trace_samples` traces the positions): the same
+    rays bit for bit, in 16-ray packets, on all cores. A hit buffer of width len(pixels) k k
+    and height 1, as `trace_samples` gives."""
+    pixels = np.ascontiguousarray(pixels, dtype=np.int64)
+    n = len(pixels) * k * k
+    hits = HitBuffer(n, 1, *(aligned_empty(n, dtype) for dtype in HitBuffer.ARRAYS.values()))
+    tracer.packets.trace_samples(tracer.native, frame, pixels, k, seed,
+                                 (hits.t, hits.prim, hits.u, hits.v),
+                                 threads or os.cpu_count() or 1)
+    return hits

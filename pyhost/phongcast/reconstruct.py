@@ -50,13 +50,14 @@ def filter_weight(name: str, x: np.ndarray) -> np.ndarray:
 @dataclass
 class ShadedSamples:
     """Some pixels' samples, shaded: `per_pixel` consecutive samples of each of `pixels` (flat
-    indices, ascending), at (x, y) in pixel units; `t` their hit distances and `layers` their
-    shaded values, (C, 1, samples) each."""
+    indices, ascending), at (x, y) in pixel units (None for the box filter, which needs no
+    positions); `t` their hit distances and `layers` their shaded values, (C, 1, samples)
+    each."""
 
     pixels: np.ndarray
     per_pixel: int
-    x: np.ndarray
-    y: np.ndarray
+    x: np.ndarray | None
+    y: np.ndarray | None
     t: np.ndarray
     layers: Layers
 

@@ -24,12 +24,12 @@ import numpy as np
 from .buffers import ALIGNMENT, aligned_full
 from .camera import CameraFrame
 from .geometry import SceneGeometry
-from .hits import HitBuffer, Tracer, trace_samples
+from .hits import HitBuffer, Tracer, trace_pixel_samples, trace_samples
 from .layers import Layers
 from .opencl import VECTOR_WIDTH
 from .reconstruct import Film, ShadedSamples
 from .refine import discontinuities
-from .samples import SamplePattern
+from .samples import SEED, SamplePattern
 
 # Samples traced and shaded at a time, whatever the budget: a tile's temporaries (about 160
 # bytes a sample with every layer) stay some 40 MB, and the shaded layers of every tile are
@@ -100,7 +100,7 @@ def plan(tracer: Tracer, frame: CameraFrame, geometry: SceneGeometry, pattern: S
     if first is None:
         refined = np.arange(frame.width * frame.height, dtype=np.int64)
     else:
-        refined = discontinuities(first, first_beauty, geometry)
+        refined = discontinuities(first, first_beauty, geometry, tracer.packets)
     n = pattern.per_pixel
     total = len(refined) * n
     keep = total * KEPT_SAMPLE_BYTES + min(total, MAX_TILE_SAMPLES) * sample_cost <= budget
@@ -138,6 +138,17 @@ def _aligned(floats: int) -> int:
     return -(-floats // line) * line
 
 
+def trace_tile(sampling: Sampling, pixels: np.ndarray, x: np.ndarray | None,
+               y: np.ndarray | None) -> HitBuffer:
+    """The samples of `pixels`: made and traced by the native packet tracer where the render
+    has it (the positions in C, bit for bit those of `x`, `y`, which it does not need),
+    otherwise at the positions (x, y) through embreex."""
+    if sampling.tracer.native is not None:
+        return trace_pixel_samples(sampling.tracer, sampling.frame, pixels, sampling.pattern.k,
+                                   SEED)
+    return trace_samples(sampling.tracer, sampling.frame, x, y)
+
+
 def develop(sampling: Sampling, shade: Shade, names: tuple[str, ...], dtype: type,
             first_layers: Layers | None, out: Layers | None,
             seconds: dict[str, float], tile_layers: TileLayers | None = None) -> Layers:
@@ -163,11 +174,13 @@ def develop(sampling: Sampling, shade: Shade, names: tuple[str, ...], dtype: typ
         film.add_centres(first_layers, sampling.first.t, keep)
         lap("reconstruct")
     tracing = sampling.hits is None or not sampling.hits  # kept hits are not traced again
+    # the positions in NumPy only where something needs them: a wide filter, or embreex
+    positions = not box or (tracing and sampling.tracer.native is None)
     for i, tile in enumerate(sampling.tiles):
         pixels = sampling.refined[tile]
-        x, y = pattern.positions(pixels, frame.width)
+        x, y = pattern.positions(pixels, frame.width) if positions else (None, None)
         if tracing:
-            hits = trace_samples(sampling.tracer, frame, x, y)
+            hits = trace_tile(sampling, pixels, x, y)
             if sampling.hits is not None:
                 sampling.hits.append(hits)
         else:
