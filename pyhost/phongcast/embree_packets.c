@@ -303,21 +303,50 @@ static unsigned int mix32(unsigned int z) {
 /* samples._unit: the top 24 bits as a float in [0, 1), exactly. */
 static float unit24(unsigned int z) { return (float)(z >> 8) * (1.0f / 16777216.0f); }
 
-/* Sample j of the k x k samples of pixel `pixel` (flat, row-major in a width-wide image) in
- * pixel units, in double as SamplePattern.positions: px + (j mod k + u) / k, the same for y
- * with v; u, v = samples.jitter(pixel, j); one sample (k = 1) is the pixel centre. */
-static void sample_position(long pixel, int j, int k, int width, unsigned int seed,
-                            double* x, double* y) {
-    double px = (double)(pixel % width), py = (double)(pixel / width);
-    unsigned int z;
-    if (k == 1) {
-        *x = px + 0.5;
-        *y = py + 0.5;
+/* A walk over the samples of a list of pixels, pixel-major: sample j of pixels[i], with
+ * what depends on the pixel alone (its column and row, its own hash) worked out once. */
+struct pc_samples {
+    const long* pixels;
+    int width;
+    int k;
+    unsigned int seed;
+    long i;     /* the pixel's place in the list */
+    int jx, jy; /* its stratum: the sample is j = jy k + jx */
+    double px, py;
+    unsigned int own; /* samples.jitter's hash of the pixel */
+};
+
+/* Starts the walk at sample 0 of pixels[i]. */
+static void samples_at(struct pc_samples* w, long i) {
+    long pixel = w->pixels[i];
+    w->i = i;
+    w->jx = w->jy = 0;
+    w->px = (double)(pixel % w->width);
+    w->py = (double)(pixel / w->width);
+    w->own = mix32((unsigned int)pixel ^ w->seed);
+}
+
+/* The next sample: the next stratum, or the next pixel's first. */
+static void samples_next(struct pc_samples* w) {
+    if (++w->jx < w->k) return;
+    w->jx = 0;
+    if (++w->jy < w->k) return;
+    samples_at(w, w->i + 1);
+}
+
+/* The current sample's position in pixel units, in double as SamplePattern.positions:
+ * px + (j mod k + u) / k, the same for y with v, u and v from samples.jitter(pixel, j);
+ * one sample (k = 1) is the pixel centre. */
+static void sample_position(const struct pc_samples* w, double* x, double* y) {
+    unsigned int j = (unsigned int)(w->jy * w->k + w->jx), z;
+    if (w->k == 1) {
+        *x = w->px + 0.5;
+        *y = w->py + 0.5;
         return;
     }
-    z = mix32(mix32((unsigned int)pixel ^ seed) + (unsigned int)j * 0x9E3779B9u);
-    *x = px + ((double)(j % k) + (double)unit24(z)) / (double)k;
-    *y = py + ((double)(j / k) + (double)unit24(mix32(z ^ seed))) / (double)k;
+    z = mix32(w->own + j * 0x9E3779B9u);
+    *x = w->px + ((double)w->jx + (double)unit24(z)) / (double)w->k;
+    *y = w->py + ((double)w->jy + (double)unit24(mix32(z ^ w->seed))) / (double)w->k;
 }
 
 /* The unit direction through image point (x, y), as CameraFrame.directions_at:
@@ -348,22 +377,32 @@ long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct p
     float* pk = (float*)(((pc_size_t)packet_raw + 63) & ~(pc_size_t)63);
     int* valid = (int*)(((pc_size_t)valid_raw + 63) & ~(pc_size_t)63);
     struct pc_intersect_args args;
+    struct pc_samples walk;
     long per = (long)k * k, traced = 0, s, s1;
     int p0, lane;
 
     if (width <= 0 || height <= 0 || count < 0 || k <= 0 || chunk <= 0) return -1;
     packet_begin((unsigned int*)pk, &args, query_flags);
+    walk.pixels = pixels;
+    walk.width = width;
+    walk.k = k;
+    walk.seed = seed;
     while ((p0 = grab_rows(next_pixel, chunk)) < count) {
         s1 = (long)(p0 + chunk < count ? p0 + chunk : count) * per;
+        samples_at(&walk, p0);
         for (s = (long)p0 * per; s < s1; s += 16) {
             int lanes = s1 - s < 16 ? (int)(s1 - s) : 16;
             for (lane = 0; lane < 16; lane++) {
-                long i = s + (lane < lanes ? lane : 0); /* a spare lane repeats the first */
                 double x, y;
                 float d[3];
-                sample_position(pixels[i / per], (int)(i % per), k, width, seed, &x, &y);
-                sample_direction(cam, width, height, x, y, d);
-                lane_ray(pk, lane, d[0], d[1], d[2]);
+                if (lane < lanes) {
+                    sample_position(&walk, &x, &y);
+                    sample_direction(cam, width, height, x, y, d);
+                    lane_ray(pk, lane, d[0], d[1], d[2]);
+                    if (s + lane + 1 < s1) samples_next(&walk); /* not past the chunk */
+                } else { /* a spare lane: the first lane's ray, not traced */
+                    lane_ray(pk, lane, pk[W_DIR_X * 16], pk[W_DIR_Y * 16], pk[W_DIR_Z * 16]);
+                }
                 valid[lane] = lane < lanes ? -1 : 0;
             }
             intersect16(valid, scene, pk, &args);
@@ -379,10 +418,17 @@ long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct p
  * SamplePattern.positions and CameraFrame.directions_at bit for bit. */
 void pc_sample_rays(const struct pc_camera* cam, int width, int height, const long* pixels,
                     int count, int k, unsigned int seed, double* x, double* y, float* dirs) {
-    long per = (long)k * k, i;
-    for (i = 0; i < count * per; i++) {
-        sample_position(pixels[i / per], (int)(i % per), k, width, seed, x + i, y + i);
+    struct pc_samples walk;
+    long n = (long)count * k * k, i;
+    walk.pixels = pixels;
+    walk.width = width;
+    walk.k = k;
+    walk.seed = seed;
+    if (count > 0) samples_at(&walk, 0);
+    for (i = 0; i < n; i++) {
+        sample_position(&walk, x + i, y + i);
         sample_direction(cam, width, height, x[i], y[i], dirs + 3 * i);
+        if (i + 1 < n) samples_next(&walk);
     }
 }
 
