@@ -13,7 +13,19 @@ import numpy as np
 import pytest
 
 from conftest import PHONGCAST
-from phongcast import Camera, Light, Material, Mesh, RenderOptions, Scene, SceneObject, render
+from phongcast import (
+    Camera,
+    Light,
+    Material,
+    Mesh,
+    RenderOptions,
+    Scene,
+    SceneObject,
+    embree,
+    hits,
+    refine,
+    render,
+)
 from phongcast.accuracy import contract_error, contract_floor, tolerance
 from phongcast.budget import BYTES_PER_TRIANGLE
 from phongcast.camera import CameraFrame
@@ -251,6 +263,51 @@ def test_adaptive_refines_an_edge_the_contrast_alone_shows(edges):
     border = [p for p in range(w, hits.pixels - w) if p % w and ids[p] != ids[p + 1]]
     assert border and all(p in refined and p + 1 in refined for p in border)
     assert (w * 2 + 2) not in refined  # the wall's top-left corner region: flat, dim
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_native_and_numpy_refine_the_same_pixels(threads):
+    """refine.c and the NumPy bands make the same float32 tests in the same order: the same
+    pixels, whatever the bands of rows (one a thread; NumPy's of BAND_ROWS) and the beauty's
+    precision (float32 from OpenCL, float64 from the reference)."""
+    scene = edges_scene(97, 150)  # taller than a NumPy band, and a band a thread
+    first = render(scene)
+    packets = embree.packet_tracer()
+    assert packets is not None
+    beauty = first.layers.planes["beauty"]
+    want = refine._numpy(first.hits, beauty, refine.surface_ids(first.geometry),
+                         refine.face_normals(first.geometry))
+    assert 0.05 < want.mean() < 0.6
+    for planes in (beauty, beauty.astype(np.float64)):
+        got = refine.discontinuities(first.hits, planes, first.geometry, packets, threads)
+        np.testing.assert_array_equal(got, np.flatnonzero(want))
+
+
+def test_face_normals_are_the_same_in_c_and_numpy(edges):
+    """Bit for bit, unit, the planar normal of float64 arithmetic, and (0, 0, 1) for a miss
+    after the last triangle."""
+    geometry = build_geometry(edges)
+    native = refine.face_normals(geometry, embree.packet_tracer())
+    numpy = refine.face_normals(geometry)
+    np.testing.assert_array_equal(native.view(np.uint32), numpy.view(np.uint32))
+    p = geometry.positions[geometry.faces].astype(np.float64)
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    np.testing.assert_allclose(native[:, :-1].T, n / np.linalg.norm(n, axis=1)[:, None],
+                               atol=2e-6)
+    np.testing.assert_array_equal(native[:, -1], [0, 0, 1])
+
+
+def test_an_adaptive_render_is_the_same_without_native_code(edges, monkeypatch):
+    """Native (the shim's sample rays, refine.c) or not (NumPy's positions through embreex's
+    loop, NumPy's test): the same refined pixels and the same image bit for bit."""
+    native = render(edges, samples=16)
+    assert native.sampling.tracer.native is not None
+    monkeypatch.setattr(hits, "packet_tracer", lambda: None)
+    loop = render(edges, samples=16)
+    assert loop.sampling.tracer.native is None
+    np.testing.assert_array_equal(native.sampling.refined, loop.sampling.refined)
+    for name in Layers.DEFAULT:
+        np.testing.assert_array_equal(getattr(native.layers, name), getattr(loop.layers, name))
 
 
 def geometry_bytes(scene) -> int:

@@ -13,8 +13,9 @@ from conftest import trace_scene
 from phongcast import embree, hits, load_scene
 from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
-from phongcast.hits import Tracer, trace_primary
+from phongcast.hits import Tracer, trace_pixel_samples, trace_primary, trace_samples
 from phongcast.model import Camera
+from phongcast.samples import SEED, SamplePattern
 
 SPHERE = """
     [image]
@@ -270,3 +271,69 @@ def test_the_environment_turns_packets_off_silently(fresh_load, monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert embree.packet_tracer() is None
+
+
+# -- sub-pixel samples ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 8])
+@pytest.mark.parametrize(("width", "height"), [(1920, 1080), (37, 23), (32768, 2)])
+def test_the_shims_sample_rays_are_sample_patterns_bit_for_bit(k, width, height):
+    """The positions samples.SamplePattern gives (its fixed seed) and the rays
+    CameraFrame.directions_at makes through them, equal to the last bit: a render traces
+    the same rays with or without native code."""
+    frame = CameraFrame.from_camera(Camera(position=(1, 2, 3), look_at=(-0.3, 0.1, 0.7),
+                                           up=(0.2, 1, 0), fov=37.5), width, height)
+    rng = np.random.default_rng(k)
+    pixels = np.concatenate([[0, width * height - 1], rng.integers(0, width * height, 3000)])
+    x, y, d = embree.packet_tracer().sample_rays(frame, pixels, k, SEED)
+    want_x, want_y = SamplePattern(k).positions(pixels, width)
+    assert np.array_equal(x.view(np.uint64), want_x.view(np.uint64))
+    assert np.array_equal(y.view(np.uint64), want_y.view(np.uint64))
+    assert np.array_equal(d.view(np.uint32), frame.directions_at(want_x, want_y).view(np.uint32))
+
+
+def mixed_samples(scene_file):
+    """The MIXED scene (hits, misses, silhouettes) and every third pixel of it."""
+    geometry, frame = scene_geometry(scene_file, MIXED)
+    pixels = np.arange(1, frame.width * frame.height, 3)
+    return geometry, frame, pixels
+
+
+@pytest.mark.parametrize("k", [2, 3, 4])
+def test_native_sample_hits_equal_embreex_hits(scene_file, monkeypatch, k):
+    geometry, frame, pixels = mixed_samples(scene_file)
+    ours = trace_pixel_samples(Tracer(geometry), frame, pixels, k, SEED, threads=2)
+    monkeypatch.setattr(hits, "packet_tracer", lambda: None)
+    theirs = trace_samples(Tracer(geometry), frame, *SamplePattern(k).positions(
+        pixels, frame.width), threads=2)
+    assert ours.width == len(pixels) * k * k
+    compare_hits(ours, theirs, geometry.faces)
+
+
+def test_sample_hits_do_not_depend_on_threads_or_the_split(scene_file):
+    """One thread or two, the pixels in one call or two (split at a whole block of 16
+    pixels, as tiles are): the same 16 samples go to each packet, the same hits bit for
+    bit."""
+    geometry, frame, pixels = mixed_samples(scene_file)
+    tracer = Tracer(geometry)
+    one = trace_pixel_samples(tracer, frame, pixels, 3, SEED, threads=1)
+    two = trace_pixel_samples(tracer, frame, pixels, 3, SEED, threads=2)
+    cut = 16 * 37
+    parts = [trace_pixel_samples(tracer, frame, part, 3, SEED, threads=2)
+             for part in (pixels[:cut], pixels[cut:])]
+    for name in ("t", "prim", "u", "v"):
+        assert np.array_equal(getattr(one, name), getattr(two, name))
+        assert np.array_equal(getattr(one, name),
+                              np.concatenate([getattr(p, name) for p in parts]))
+
+
+def test_sample_rays_that_differ_by_one_bit_fall_back(fresh_load, monkeypatch):
+    sample_rays = embree.PacketTracer.sample_rays
+
+    def one_bit_off(self, frame, pixels, k, seed):
+        x, y, d = sample_rays(self, frame, pixels, k, seed)
+        d.view(np.uint32)[20, 2] ^= 1
+        return x, y, d
+
+    monkeypatch.setattr(embree.PacketTracer, "sample_rays", one_bit_off)
+    assert "sample rays differ" in fallback_warning()
