@@ -152,15 +152,20 @@ static float infinity(void) {
     return b.f;
 }
 
-/* Lane k of the packet made ready for a ray along d: no hit yet, up to +inf. */
-static void lane_ray(float* pk, int k, float dx, float dy, float dz) {
+/* Lane k of the packet made ready for a new ray: no hit yet, up to +inf. */
+static void lane_open(float* pk, int k) {
     unsigned int* pku = (unsigned int*)pk;
-    pk[W_DIR_X * 16 + k] = dx;
-    pk[W_DIR_Y * 16 + k] = dy;
-    pk[W_DIR_Z * 16 + k] = dz;
     pk[W_TFAR * 16 + k] = infinity();
     pku[W_GEOM * 16 + k] = INVALID_ID;
     pku[W_INST * 16 + k] = INVALID_ID;
+}
+
+/* Lane k of the packet made ready for a ray along d. */
+static void lane_ray(float* pk, int k, float dx, float dy, float dz) {
+    pk[W_DIR_X * 16 + k] = dx;
+    pk[W_DIR_Y * 16 + k] = dy;
+    pk[W_DIR_Z * 16 + k] = dz;
+    lane_open(pk, k);
 }
 
 /* Lane k's hit into item p of t (+inf on a miss), prim (-1), u, v (0). */
@@ -334,31 +339,64 @@ static void samples_next(struct pc_samples* w) {
     samples_at(w, w->i + 1);
 }
 
-/* The current sample's position in pixel units, in double as SamplePattern.positions:
- * px + (j mod k + u) / k, the same for y with v, u and v from samples.jitter(pixel, j);
- * one sample (k = 1) is the pixel centre. */
-static void sample_position(const struct pc_samples* w, double* x, double* y) {
-    unsigned int j = (unsigned int)(w->jy * w->k + w->jx), z;
-    if (w->k == 1) {
-        *x = w->px + 0.5;
-        *y = w->py + 0.5;
-        return;
+/* A block of 16 samples in lanes: each one's pixel column and row and its offset in the
+ * pixel in strata (j mod k + u, j div k + v). */
+struct pc_block {
+    double px[16], py[16], fx[16], fy[16];
+};
+
+/* The walk's next n (at most 16) samples into the block's first lanes, the spare lanes
+ * repeating lane 0, the walk left on the sample after them (`more`: there is one). */
+static void walk_block(struct pc_samples* w, int n, int more, struct pc_block* b) {
+    int lane;
+    for (lane = 0; lane < 16; lane++) {
+        int from = lane < n ? lane : 0;
+        if (lane < n) {
+            unsigned int z = mix32(w->own + (unsigned int)(w->jy * w->k + w->jx) * 0x9E3779B9u);
+            b->px[lane] = w->px;
+            b->py[lane] = w->py;
+            /* one sample (k = 1) is the pixel centre: px + 0.5 / 1 */
+            b->fx[lane] = w->k == 1 ? 0.5 : (double)w->jx + (double)unit24(z);
+            b->fy[lane] = w->k == 1 ? 0.5 : (double)w->jy + (double)unit24(mix32(z ^ w->seed));
+            if (lane + 1 < n || more) samples_next(w);
+        } else {
+            b->px[lane] = b->px[from];
+            b->py[lane] = b->py[from];
+            b->fx[lane] = b->fx[from];
+            b->fy[lane] = b->fy[from];
+        }
     }
-    z = mix32(w->own + j * 0x9E3779B9u);
-    *x = w->px + ((double)w->jx + (double)unit24(z)) / (double)w->k;
-    *y = w->py + ((double)w->jy + (double)unit24(mix32(z ^ w->seed))) / (double)w->k;
 }
 
-/* The unit direction through image point (x, y), as CameraFrame.directions_at:
- * ((f + x r) + y u) * (1 / sqrt((1 + x x) + y y)) in float, x and y on the image plane. */
-static void sample_direction(const struct pc_camera* cam, int width, int height, double x,
-                             double y, float* d) {
-    float xi = image_x(x, width, height, cam->tan_half_fov);
-    float yi = image_y(y, height, cam->tan_half_fov);
-    float inv = 1.0f / __builtin_sqrtf((1.0f + xi * xi) + yi * yi);
-    int c;
-    for (c = 0; c < 3; c++)
-        d[c] = ((cam->forward[c] + xi * cam->right[c]) + yi * cam->up[c]) * inv;
+/* The block's positions in pixel units, in double as SamplePattern.positions: px + f / k;
+ * then the unit directions through them as CameraFrame.directions_at, per lane
+ * ((f + x r) + y u) * (1 / sqrt((1 + x x) + y y)) in float, x and y on the image plane.
+ * Lane by lane over arrays: the compiler vectorizes the divisions and the square root. */
+static void block_rays(const struct pc_camera* cam, int width, int height, int k,
+                       const struct pc_block* b, double* x, double* y, float* dx, float* dy,
+                       float* dz) {
+    double kd = (double)k, h = cam->tan_half_fov;
+    int lane;
+    for (lane = 0; lane < 16; lane++) {
+        float xi, yi, inv;
+        x[lane] = b->px[lane] + b->fx[lane] / kd;
+        y[lane] = b->py[lane] + b->fy[lane] / kd;
+        xi = image_x(x[lane], width, height, h);
+        yi = image_y(y[lane], height, h);
+        inv = 1.0f / __builtin_sqrtf((1.0f + xi * xi) + yi * yi);
+        dx[lane] = ((cam->forward[0] + xi * cam->right[0]) + yi * cam->up[0]) * inv;
+        dy[lane] = ((cam->forward[1] + xi * cam->right[1]) + yi * cam->up[1]) * inv;
+        dz[lane] = ((cam->forward[2] + xi * cam->right[2]) + yi * cam->up[2]) * inv;
+    }
+}
+
+static void walk_start(struct pc_samples* w, const long* pixels, int width, int k,
+                       unsigned int seed, long i) {
+    w->pixels = pixels;
+    w->width = width;
+    w->k = k;
+    w->seed = seed;
+    samples_at(w, i);
 }
 
 /* Traces the k x k samples of each of pixels[0..count) (flat indices into a width x height
@@ -378,31 +416,23 @@ long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct p
     int* valid = (int*)(((pc_size_t)valid_raw + 63) & ~(pc_size_t)63);
     struct pc_intersect_args args;
     struct pc_samples walk;
+    struct pc_block block;
+    double x[16], y[16];
     long per = (long)k * k, traced = 0, s, s1;
     int p0, lane;
 
     if (width <= 0 || height <= 0 || count < 0 || k <= 0 || chunk <= 0) return -1;
     packet_begin((unsigned int*)pk, &args, query_flags);
-    walk.pixels = pixels;
-    walk.width = width;
-    walk.k = k;
-    walk.seed = seed;
     while ((p0 = grab_rows(next_pixel, chunk)) < count) {
         s1 = (long)(p0 + chunk < count ? p0 + chunk : count) * per;
-        samples_at(&walk, p0);
+        walk_start(&walk, pixels, width, k, seed, p0);
         for (s = (long)p0 * per; s < s1; s += 16) {
             int lanes = s1 - s < 16 ? (int)(s1 - s) : 16;
+            walk_block(&walk, lanes, s + 16 < s1, &block);
+            block_rays(cam, width, height, k, &block, x, y, pk + W_DIR_X * 16,
+                       pk + W_DIR_Y * 16, pk + W_DIR_Z * 16);
             for (lane = 0; lane < 16; lane++) {
-                double x, y;
-                float d[3];
-                if (lane < lanes) {
-                    sample_position(&walk, &x, &y);
-                    sample_direction(cam, width, height, x, y, d);
-                    lane_ray(pk, lane, d[0], d[1], d[2]);
-                    if (s + lane + 1 < s1) samples_next(&walk); /* not past the chunk */
-                } else { /* a spare lane: the first lane's ray, not traced */
-                    lane_ray(pk, lane, pk[W_DIR_X * 16], pk[W_DIR_Y * 16], pk[W_DIR_Z * 16]);
-                }
+                lane_open(pk, lane);
                 valid[lane] = lane < lanes ? -1 : 0;
             }
             intersect16(valid, scene, pk, &args);
@@ -419,16 +449,24 @@ long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct p
 void pc_sample_rays(const struct pc_camera* cam, int width, int height, const long* pixels,
                     int count, int k, unsigned int seed, double* x, double* y, float* dirs) {
     struct pc_samples walk;
-    long n = (long)count * k * k, i;
-    walk.pixels = pixels;
-    walk.width = width;
-    walk.k = k;
-    walk.seed = seed;
-    if (count > 0) samples_at(&walk, 0);
-    for (i = 0; i < n; i++) {
-        sample_position(&walk, x + i, y + i);
-        sample_direction(cam, width, height, x[i], y[i], dirs + 3 * i);
-        if (i + 1 < n) samples_next(&walk);
+    struct pc_block block;
+    double bx[16], by[16];
+    float d[3][16];
+    long n = (long)count * k * k, s;
+    int lane;
+    if (count <= 0) return;
+    walk_start(&walk, pixels, width, k, seed, 0);
+    for (s = 0; s < n; s += 16) {
+        int lanes = n - s < 16 ? (int)(n - s) : 16;
+        walk_block(&walk, lanes, s + 16 < n, &block);
+        block_rays(cam, width, height, k, &block, bx, by, d[0], d[1], d[2]);
+        for (lane = 0; lane < lanes; lane++) {
+            x[s + lane] = bx[lane];
+            y[s + lane] = by[lane];
+            dirs[3 * (s + lane)] = d[0][lane];
+            dirs[3 * (s + lane) + 1] = d[1][lane];
+            dirs[3 * (s + lane) + 2] = d[2][lane];
+        }
     }
 }
 
