@@ -25,6 +25,7 @@ import math
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -100,24 +101,34 @@ def thin_scene(width: int, height: int, count: int = 40) -> Scene:
 SCENES = {"mesh": mesh_scene, "sphere": sphere_scene, "thin": thin_scene}
 
 
-def timed(name: str, size: tuple[int, int], options: RenderOptions, repeats: int) -> float:
+def timed(name: str, size: tuple[int, int], options: RenderOptions, repeats: int
+          ) -> tuple[float, np.ndarray, dict]:
     """The median seconds of `repeats` whole renders of one method, in a process of its own
     after one untimed render: in a process that has just freed another method's gigabytes,
     this virtual machine hands pages back one at a time, and whichever method came next paid
-    for it (adaptive after uniform took 2.5 s instead of 0.9, measured)."""
-    done = subprocess.run([sys.executable, __file__, "--time-one", name, f"{size[0]}x{size[1]}",
-                           str(options.samples), options.sampling, str(repeats)],
-                          capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"timing {name} {options} failed: {done.stderr.strip()}")
-    return float(done.stdout.strip().splitlines()[-1])
+    for it (adaptive after uniform took 2.5 s instead of 0.9, measured). With them the
+    untimed render's beauty and stats, which that process hands back in files: each render of
+    a method is the same, and the largest methods are rendered no more than they are timed."""
+    with tempfile.TemporaryDirectory(prefix="phongcast-antialias-") as folder:
+        done = subprocess.run([sys.executable, __file__, "--time-one", name,
+                               f"{size[0]}x{size[1]}", str(options.samples), options.sampling,
+                               str(repeats), folder], capture_output=True, text=True,
+                              check=False)
+        if done.returncode != 0:
+            raise RuntimeError(f"timing {name} {options} failed: {done.stderr.strip()}")
+        beauty = np.load(Path(folder) / "beauty.npy")
+        stats = json.loads((Path(folder) / "stats.json").read_text())
+    return float(done.stdout.strip().splitlines()[-1]), beauty, stats
 
 
 def time_one(name: str, size: tuple[int, int], samples: int, sampling: str,
-             repeats: int) -> float:
+             repeats: int, folder: Path) -> float:
     scene = SCENES[name](*size)
     options = RenderOptions(samples=samples, sampling=sampling)  # every layer
-    render(scene, options)  # the warm-up: the OpenCL program built, untimed
+    result = render(scene, options)  # the warm-up: the OpenCL program built, untimed
+    np.save(folder / "beauty.npy", result.layers.beauty)
+    (folder / "stats.json").write_text(json.dumps(result.stats()))
+    del result
     seconds = []
     for _ in range(repeats):
         start = time.perf_counter()
@@ -177,12 +188,9 @@ def measure(name: str, size: tuple[int, int], ks: tuple[int, ...], reference_sam
     rows = []
     for options in methods:
         k, sampling = math.isqrt(options.samples), options.sampling
-        result = render(scene, options)  # its image: each render of a method is the same
-        got = result.layers.beauty
-        seconds = timed(name, size, options, repeats)
+        seconds, got, stats = timed(name, size, options, repeats)
         if changed is None:  # the first method is the one-sample render
             changed = (np.abs(reference - got) > CHANGED).any(axis=-1)
-        stats = result.stats()
         rows.append({"scene": name, "width": size[0], "height": size[1],
                      "triangles": stats["triangles"], "sampling": sampling, "k": k,
                      "samples": k * k, "seconds": seconds,
@@ -204,6 +212,7 @@ def chart(rows: list[dict], path: Path, title: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     names = list(dict.fromkeys(r["scene"] for r in rows))
     fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.0), squeeze=False)
@@ -223,6 +232,7 @@ def chart(rows: list[dict], path: Path, title: str) -> None:
         r0 = one[0] if one else line[0]
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # crowded labels within a decade
         ax.set_xlabel("seconds a render")
         ax.set_ylabel(f"RMS error vs {REFERENCE_SAMPLES}-sample uniform")
         ax.set_title(f"{name}: {r0['triangles']:,} triangles, {r0['width']}x{r0['height']}",
@@ -249,13 +259,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--target", type=int, metavar="PAIRS",
                         help="only the issue's target: PAIRS alternate one-sample and adaptive "
                              "16 renders of the mesh (at --size, default 1920x1080)")
-    parser.add_argument("--time-one", nargs=5, metavar=("SCENE", "WxH", "N", "SAMPLING", "R"),
+    parser.add_argument("--time-one", nargs=6,
+                        metavar=("SCENE", "WxH", "N", "SAMPLING", "R", "FOLDER"),
                         help=argparse.SUPPRESS)  # the timing process of one method
     args = parser.parse_args(argv)
     if args.time_one:
-        name, wxh, samples, sampling, repeats = args.time_one
+        name, wxh, samples, sampling, repeats, folder = args.time_one
         size = tuple(int(v) for v in wxh.split("x"))
-        print(time_one(name, size, int(samples), sampling, int(repeats)))
+        print(time_one(name, size, int(samples), sampling, int(repeats), Path(folder)))
         return 0
     size = tuple(int(v) for v in args.size.split("x")) if args.size else (
         QUICK_SIZE if args.quick else FULL_SIZE)
