@@ -1,14 +1,16 @@
 """Antialiasing's error against its cost: uniform k x k and adaptive sampling at k = 1, 2, 4,
 8, each against a 256-sample uniform render of the same scene, on three scenes made in code.
 
-    .venv/bin/python bench/antialias.py --quick -o bench-results     # about a minute
-    .venv/bin/python bench/antialias.py -o bench/results             # 1920x1080: long
+    .venv/bin/python bench/antialias.py --quick -o bench-results     # 192x108: 15-20 s
+    .venv/bin/python bench/antialias.py -o bench/results             # 1920x1080: ~5 min
     .venv/bin/python bench/antialias.py --target 6                   # the issue's 2x target
 
 writes DIR/antialias.json and DIR/antialias.png (error against seconds, one panel a scene).
 Each time is the median wall time of whole `render()` calls with every layer (the scene in
 memory: geometry, BVH, tracing, shading, sampling; no file written), each method in a process
-of its own after one untimed render that builds the OpenCL program. Errors are root mean
+of its own after one untimed render that builds the OpenCL program and whose image the errors
+are measured on (about 5 minutes at 1920x1080 on 2 quiet cores, estimated from a 960x540
+run; bench/README.md). Errors are root mean
 square differences of the beauty RGBA from the reference's, over three sets of pixels: `rms`
 every pixel; `edge_rms` the edge pixels, those whose 16 uniform samples hit more than one
 surface (object and material; a miss counts as one): silhouettes and boundaries, found from

@@ -57,7 +57,7 @@ def face_normals(geometry: SceneGeometry, packets: PacketTracer | None = None) -
         packets.shim.pc_face_normals(positions.ctypes.data, faces.ctypes.data, count,
                                      count + 1, out.ctypes.data)
         return out
-    p = geometry.positions[geometry.faces].astype(np.float32)
+    p = geometry.positions[geometry.faces].astype(np.float32, copy=False)
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     length = n[:, 0] * n[:, 0]
     length += n[:, 1] * n[:, 1]
