@@ -309,10 +309,20 @@ class PacketTracer:
         return out
 
 
+def run_threads(work: Callable[[int], None], threads: int) -> None:
+    """work(i) for i in range(threads), each on a Python thread of its own (0 on this one),
+    all at once: the shim's calls release the GIL, so they run side by side."""
+    workers = [threading.Thread(target=work, args=(i,)) for i in range(1, threads)]
+    for worker in workers:
+        worker.start()
+    work(0)
+    for worker in workers:
+        worker.join()
+
+
 def _on_threads(trace: Callable[[int], int], threads: int, rays: int) -> None:
-    """Calls trace(counter address) on `threads` Python threads at once (one of them this
-    one), the counter zeroed on a cache line of its own, and checks that they traced `rays`
-    rays between them."""
+    """Calls trace(counter address) on `threads` threads at once, the counter zeroed on a
+    cache line of its own, and checks that they traced `rays` rays between them."""
     counter = aligned_empty(32, np.int32)
     counter[0] = 0
     threads = max(1, threads)
@@ -321,12 +331,7 @@ def _on_threads(trace: Callable[[int], int], threads: int, rays: int) -> None:
     def work(i: int) -> None:
         traced[i] = trace(counter.ctypes.data)
 
-    workers = [threading.Thread(target=work, args=(i,)) for i in range(1, threads)]
-    for worker in workers:
-        worker.start()
-    work(0)
-    for worker in workers:
-        worker.join()
+    run_threads(work, threads)
     if min(traced) < 0 or sum(traced) != rays:
         raise RuntimeError(f"the packet tracer traced {traced} of {rays} rays")
 

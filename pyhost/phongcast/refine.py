@@ -20,11 +20,10 @@ from __future__ import annotations
 import ctypes
 import math
 import os
-import threading
 
 import numpy as np
 
-from .embree import PacketTracer
+from .embree import PacketTracer, run_threads
 from .geometry import SceneGeometry
 from .hits import HitBuffer
 
@@ -143,12 +142,7 @@ def _native(packets: PacketTracer, hits: HitBuffer, beauty: np.ndarray, ids: np.
             ctypes.byref(image), ctypes.byref(limits), bounds[i], bounds[i + 1],
             refine.ctypes.data, spills[i].ctypes.data, scratch.ctypes.data)
 
-    workers = [threading.Thread(target=band, args=(i,)) for i in range(1, threads)]
-    for worker in workers:
-        worker.start()
-    band(0)
-    for worker in workers:
-        worker.join()
+    run_threads(band, threads)
     if min(done) < 0:
         raise RuntimeError(f"the discontinuity test refused its arguments ({done})")
     for i in range(threads - 1):
