@@ -1,6 +1,7 @@
-/* embree_packets.c: primary rays of a pinhole camera traced as coherent 16-ray packets
- * through Embree 4 (rtcIntersect16), and shadow rays 16 at a time (rtcOccluded16), for
- * phongcast.embree (docs/tracing.md).
+/* embree_packets.c: primary rays of a pinhole camera (through the pixel centres, or through
+ * the sub-pixel samples of antialiasing) traced as coherent 16-ray packets through Embree 4
+ * (rtcIntersect16), and shadow rays 16 at a time (rtcOccluded16), for phongcast.embree
+ * (docs/tracing.md).
  *
  * The shim includes no header and links against nothing: Embree's entry points are passed
  * in as a function pointer (phongcast.embree resolves it from the libembree4 that embreex
