@@ -283,6 +283,18 @@ def test_native_and_numpy_refine_the_same_pixels(threads):
         np.testing.assert_array_equal(got, np.flatnonzero(want))
 
 
+@pytest.mark.parametrize(("width", "height"), [(1, 40), (40, 1), (3, 2), (1, 1)])
+def test_native_and_numpy_refine_the_same_pixels_of_narrow_images(width, height):
+    """The image's borders in refine.c: a column, a row, a single pixel, more threads than
+    rows."""
+    first = render(edges_scene(width, height))
+    beauty = first.layers.planes["beauty"]
+    want = refine.discontinuities(first.hits, beauty, first.geometry)
+    for threads in (1, 2):
+        np.testing.assert_array_equal(refine.discontinuities(
+            first.hits, beauty, first.geometry, embree.packet_tracer(), threads), want)
+
+
 def test_face_normals_are_the_same_in_c_and_numpy(edges):
     """Bit for bit, unit, the planar normal of float64 arithmetic, and (0, 0, 1) for a miss
     after the last triangle."""
