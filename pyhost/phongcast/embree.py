@@ -9,13 +9,15 @@ the very libembree4 that embreex ships (found in embreex's own package folder):
   robust, at low build quality;
 - `PacketTracer.trace`: the camera rays made and traced by the shim `embree_packets.c`, built
   at install time (setup.py) as `_embree_packets*.so`, in coherent 16-ray packets;
-  `PacketTracer.occluded`: shadow rays from arrays, 16 at a time. The shim gets
+  `PacketTracer.trace_samples`: the sub-pixel samples of a list of pixels (antialiasing),
+  their positions made in C as samples.py makes them; `PacketTracer.occluded`: shadow rays
+  from arrays, 16 at a time. The same library holds refine.c (refine.py). The shim gets
   rtcIntersect16 and rtcOccluded16 as function pointers, so it neither links against
   libembree4 nor cares about its hashed file name.
 
 `packet_tracer()` finds the library, checks its version, loads the shim, probes the packet
-layout and compares 1000 rays (and as many occlusion rays) against embreex's own loop, once a
-process; on any failure it
+layout and compares 1000 rays (and as many occlusion rays) against embreex's own loop and its
+sample rays against CameraFrame.directions_at, once a process; on any failure it
 warns once (PacketWarning) and returns None, and hits.Tracer uses embreex as before.
 PHONGCAST_PACKETS=0 in the environment turns it off. docs/tracing.md has the figures.
 """
