@@ -9,15 +9,17 @@ the very libembree4 that embreex ships (found in embreex's own package folder):
   robust, at low build quality;
 - `PacketTracer.trace`: the camera rays made and traced by the shim `embree_packets.c`, built
   at install time (setup.py) as `_embree_packets*.so`, in coherent 16-ray packets;
-  `PacketTracer.occluded`: shadow rays from arrays, 16 at a time;
-  `PacketTracer.trace_shadows`: shadow rays aimed by the shim itself from the hit buffer at
-  the lights (the rule of shadows.py), on every thread. The shim gets rtcIntersect16 and
-  rtcOccluded16 as function pointers, so it neither links against libembree4 nor cares about
-  its hashed file name.
+  `PacketTracer.trace_samples`: the sub-pixel samples of a list of pixels (antialiasing),
+  their positions made in C as samples.py makes them; `PacketTracer.occluded`: shadow rays
+  from arrays, 16 at a time; `PacketTracer.trace_shadows`: shadow rays aimed by the shim
+  itself from the hit buffer at the lights (the rule of shadows.py), on every thread. The
+  same library holds refine.c (refine.py). The shim gets rtcIntersect16 and rtcOccluded16 as
+  function pointers, so it neither links against libembree4 nor cares about its hashed file
+  name.
 
 `packet_tracer()` finds the library, checks its version, loads the shim, probes the packet
-layout and compares 1000 rays (and as many occlusion rays) against embreex's own loop, once a
-process; on any failure it
+layout and compares 1000 rays (and as many occlusion rays) against embreex's own loop and its
+sample rays against CameraFrame.directions_at, once a process; on any failure it
 warns once (PacketWarning) and returns None, and hits.Tracer uses embreex as before.
 PHONGCAST_PACKETS=0 in the environment turns it off. docs/tracing.md has the figures.
 """
@@ -41,7 +43,7 @@ from .buffers import aligned_empty
 from .camera import CameraFrame
 
 SHIM_NAME = "_embree_packets"
-ABI_VERSION = 4  # PC_ABI_VERSION of embree_packets.c
+ABI_VERSION = 5  # PC_ABI_VERSION of embree_packets.c
 PACKET_WORDS = 32  # PC_WORDS of embree_packets.c: 32-bit words a lane in its packet buffer
 ENVIRONMENT = "PHONGCAST_PACKETS"  # "0": embreex's loop, no native code loaded
 
@@ -73,6 +75,10 @@ BAND_ROWS = 8  # rows a thread takes from the shared counter at a time
 # Shadow rays of a packet leave neighbouring pixels towards one light: coherent enough for
 # Embree's packet traversal (measured: see docs/tracing.md)
 SHADOW_QUERY_FLAGS = RTC_RAY_QUERY_FLAG_COHERENT
+# pixels of sub-pixel samples a thread takes at a time: a multiple of 16, so that each packet
+# holds the same 16 samples whichever thread traces it, and a tile (whole blocks of 16
+# pixels) starts a packet
+SAMPLE_CHUNK = 64
 
 
 class PacketWarning(RuntimeWarning):
@@ -236,6 +242,19 @@ def load_shim(path: Path) -> ctypes.CDLL:
                                       ctypes.POINTER(ShimShadowRule), p, i, ctypes.c_uint, p, p]
     shim.pc_offset_origins.restype = None
     shim.pc_offset_origins.argtypes = [ctypes.POINTER(ShimShadowRule), ctypes.c_long, p, p, p, p]
+    shim.pc_trace_samples.restype = ctypes.c_long
+    shim.pc_trace_samples.argtypes = [p, p, ctypes.POINTER(ShimCamera), i, i, p, i, i,
+                                      ctypes.c_uint, p, i, ctypes.c_uint, p, p, p, p]
+    shim.pc_sample_rays.restype = None
+    shim.pc_sample_rays.argtypes = [ctypes.POINTER(ShimCamera), i, i, p, i, i, ctypes.c_uint,
+                                    p, p, p]
+    # refine.c, in the same library
+    shim.pc_discontinuities.restype = i
+    shim.pc_discontinuities.argtypes = [p, p, i, i, p, p, p]
+    shim.pc_refine_scratch.restype = ctypes.c_long
+    shim.pc_refine_scratch.argtypes = [i]
+    shim.pc_face_normals.restype = None
+    shim.pc_face_normals.argtypes = [p, p, ctypes.c_long, ctypes.c_long, p]
     if (shim.pc_abi_version(), shim.pc_packet_words()) != (ABI_VERSION, PACKET_WORDS):
         raise NativeUnavailable(f"{path.name} has another interface than this module")
     return shim
@@ -269,9 +288,29 @@ class PacketTracer:
                 counter, height, BAND_ROWS, *TILE, RTC_RAY_QUERY_FLAG_COHERENT,
                 scratch.ctypes.data, *pointers)
 
-        traced = in_bands(work, height, threads)
-        if min(traced) < 0 or sum(traced) != width * height:
-            raise RuntimeError(f"the packet tracer traced {traced} of {width * height} rays")
+        traced = on_threads(work, min(threads, -(-height // BAND_ROWS)))
+        _check_traced(traced, width * height)
+
+    def trace_samples(self, scene: NativeScene, frame: CameraFrame, pixels: np.ndarray, k: int,
+                      seed: int, out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                      threads: int) -> None:
+        """Writes t, prim, u, v (as `trace`) of the k x k samples of each of `pixels` (flat
+        indices, int64, C-contiguous) into `out` (arrays of len(pixels) k k), pixel-major:
+        the positions of samples.SamplePattern(k) with its seed, made by the shim in C (bit
+        for bit, the self-check compares their rays) and traced 16 at a time, on `threads`
+        threads taking SAMPLE_CHUNK pixels at a time from a counter they share."""
+        camera = ShimCamera.of(frame)
+        pointers = tuple(a.ctypes.data for a in out)
+        count = len(pixels)
+
+        def work(counter: int) -> int:
+            return self.shim.pc_trace_samples(
+                self.embree.intersect16, scene.scene, ctypes.byref(camera), frame.width,
+                frame.height, pixels.ctypes.data, count, k, seed, counter, SAMPLE_CHUNK,
+                RTC_RAY_QUERY_FLAG_COHERENT, *pointers)
+
+        traced = on_threads(work, min(threads, -(-count // SAMPLE_CHUNK)))
+        _check_traced(traced, count * k * k)
 
     def occluded(self, scene: NativeScene, origins: np.ndarray, directions: np.ndarray,
                  tfar: np.ndarray) -> np.ndarray:
@@ -306,7 +345,7 @@ class PacketTracer:
                 ctypes.byref(rule), counter, BAND_ROWS, SHADOW_QUERY_FLAGS, bits.ctypes.data,
                 traced.ctypes.data)
 
-        if min(in_bands(work, hits.height, threads)) < 0:
+        if min(on_threads(work, min(threads, -(-hits.height // BAND_ROWS)))) < 0:
             raise RuntimeError("the packet tracer refused the shadow rays' arguments")
 
     def offset_origins(self, rule: ShimShadowRule, p: np.ndarray, n: np.ndarray,
@@ -321,6 +360,18 @@ class PacketTracer:
                                     None if span is None else span.ctypes.data, out.ctypes.data)
         return out
 
+    def sample_rays(self, frame: CameraFrame, pixels: np.ndarray, k: int, seed: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The positions x, y (float64) and directions ((n, 3) float32) of the samples
+        `trace_samples` traces, by the shim's arithmetic."""
+        pixels = np.ascontiguousarray(pixels, dtype=np.int64)
+        n = len(pixels) * k * k
+        x, y, d = np.empty(n), np.empty(n), np.empty((n, 3), np.float32)
+        self.shim.pc_sample_rays(ctypes.byref(ShimCamera.of(frame)), frame.width, frame.height,
+                                 pixels.ctypes.data, len(pixels), k, seed, x.ctypes.data,
+                                 y.ctypes.data, d.ctypes.data)
+        return x, y, d
+
     def directions(self, frame: CameraFrame) -> np.ndarray:
         """The shim's rays of every pixel, (n, 3) float32, as CameraFrame.directions lays
         them out."""
@@ -331,26 +382,36 @@ class PacketTracer:
         return out
 
 
-def in_bands(work: Callable[[int], int], rows: int, threads: int) -> list[int]:
-    """Runs work(counter) on up to `threads` threads at once, the calling one among them,
-    each making one call into the shim (ctypes releases the GIL); `counter` is the address of
-    the int32 from which the shim's calls take bands of BAND_ROWS of the `rows` rows until
-    none is left. Returns each call's result."""
-    counter = aligned_empty(32, np.int32)  # a cache line of its own
-    counter[0] = 0
-    threads = max(1, min(threads, -(-rows // BAND_ROWS)))
-    done = [0] * threads
-
-    def run(i: int) -> None:
-        done[i] = work(counter.ctypes.data)
-
-    workers = [threading.Thread(target=run, args=(i,)) for i in range(1, threads)]
+def run_threads(work: Callable[[int], None], threads: int) -> None:
+    """work(i) for i in range(threads), each on a Python thread of its own (0 on this one),
+    all at once: the shim's calls release the GIL, so they run side by side."""
+    workers = [threading.Thread(target=work, args=(i,)) for i in range(1, threads)]
     for worker in workers:
         worker.start()
-    run(0)
+    work(0)
     for worker in workers:
         worker.join()
+
+
+def on_threads(call: Callable[[int], int], threads: int) -> list[int]:
+    """call(counter) on `threads` threads at once (at least one): `counter` is the address of
+    an int32, zeroed on a cache line of its own, from which the shim's calls take their
+    shares of the work (rows, pixels) until none is left. Returns each call's result."""
+    counter = aligned_empty(32, np.int32)
+    counter[0] = 0
+    threads = max(1, threads)
+    done = [0] * threads
+
+    def work(i: int) -> None:
+        done[i] = call(counter.ctypes.data)
+
+    run_threads(work, threads)
     return done
+
+
+def _check_traced(traced: list[int], rays: int) -> None:
+    if min(traced) < 0 or sum(traced) != rays:
+        raise RuntimeError(f"the packet tracer traced {traced} of {rays} rays")
 
 
 def probe_hit_layout(embree: Embree) -> int:
@@ -393,6 +454,9 @@ def probe_hit_layout(embree: Embree) -> int:
     return top
 
 
+SELF_CHECK_SEED = 12345  # any: the check compares the shim's rays at its own positions
+
+
 def check_frame() -> CameraFrame:
     """A 40 x 25 image (1000 rays) of the self-check's cylinder, from the origin down +z."""
     forward, up = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
@@ -421,6 +485,15 @@ def self_check(tracer: PacketTracer) -> None:
     directions = frame.directions(0, frame.height)
     if not np.array_equal(tracer.directions(frame).view(np.uint32), directions.view(np.uint32)):
         raise NativeUnavailable("its rays differ from CameraFrame.directions")
+    # Sub-pixel samples (3 x 3 in every 7th pixel): at the shim's positions, which must lie
+    # in their pixels, the rays of CameraFrame.directions_at (tests/test_packets.py compares
+    # the positions with samples.SamplePattern's, which this module is below)
+    pixels = np.arange(0, frame.width * frame.height, 7)
+    x, y, d = tracer.sample_rays(frame, pixels, 3, SELF_CHECK_SEED)
+    px, py = np.repeat(pixels % frame.width, 9), np.repeat(pixels // frame.width, 9)
+    if not (np.array_equal(d.view(np.uint32), frame.directions_at(x, y).view(np.uint32))
+            and np.all((x >= px) & (x < px + 1) & (y >= py) & (y < py + 1))):
+        raise NativeUnavailable("its sample rays differ from CameraFrame.directions_at")
     n = frame.width * frame.height
     ours = (np.empty(n, np.float32), np.empty(n, np.int32), np.empty(n, np.float32),
             np.empty(n, np.float32))

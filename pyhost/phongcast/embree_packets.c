@@ -1,7 +1,8 @@
-/* embree_packets.c: primary rays of a pinhole camera traced as coherent 16-ray packets
- * through Embree 4 (rtcIntersect16), and shadow rays 16 at a time (rtcOccluded16): from
- * arrays (pc_occluded), or aimed here from the hit buffer at the lights (pc_trace_shadows),
- * for phongcast.embree and phongcast.shadows (docs/tracing.md, docs/lighting.md).
+/* embree_packets.c: primary rays of a pinhole camera (through the pixel centres, or through
+ * the sub-pixel samples of antialiasing) traced as coherent 16-ray packets through Embree 4
+ * (rtcIntersect16), and shadow rays 16 at a time (rtcOccluded16): from arrays
+ * (pc_occluded), or aimed here from the hit buffer at the lights (pc_trace_shadows), for
+ * phongcast.embree and phongcast.shadows (docs/tracing.md, docs/lighting.md).
  *
  * The shim includes no header and links against nothing: Embree's entry points are passed
  * in as a function pointer (phongcast.embree resolves it from the libembree4 that embreex
@@ -15,9 +16,11 @@
  * rounded to float; the direction is then ((f + x r) + y u) * (1 / sqrt((1 + x x) + y y)) in
  * float, per component. Build with floating-point contraction off (-ffp-contract=off): an
  * FMA would change the last bit (setup.py does; phongcast.embree checks it at start).
+ * Sub-pixel samples (pc_trace_samples) are made the same way from the positions of
+ * phongcast.samples.SamplePattern, which the shim computes by the same hash, bit for bit.
  */
 
-#define PC_ABI_VERSION 4
+#define PC_ABI_VERSION 5
 
 typedef unsigned long pc_size_t;
 
@@ -81,10 +84,10 @@ int pc_abi_version(void) { return PC_ABI_VERSION; }
 
 int pc_packet_words(void) { return PC_WORDS; }
 
-/* x of the centre of pixel column i, as NumPy computes
- * ((2 * (arange(W) + 0.5) / W - 1) * h * W / H).astype(float32). */
-static float pixel_x(int i, int width, int height, double h) {
-    double a = 2.0 * ((double)i + 0.5);
+/* x on the image plane of the image point x (pixel units), as NumPy computes
+ * ((2 * x / W - 1) * h * W / H).astype(float32) (CameraFrame.directions_at). */
+static float image_x(double x, int width, int height, double h) {
+    double a = 2.0 * x;
     a = a / (double)width;
     a = a - 1.0;
     a = a * h;
@@ -93,13 +96,24 @@ static float pixel_x(int i, int width, int height, double h) {
     return (float)a;
 }
 
-/* y of the centre of pixel row j: ((1 - 2 * (arange(row0, row1) + 0.5) / H) * h). */
-static float pixel_y(int j, int height, double h) {
-    double a = 2.0 * ((double)j + 0.5);
+/* y on the image plane of the image point y: ((1 - 2 * y / H) * h).astype(float32). */
+static float image_y(double y, int height, double h) {
+    double a = 2.0 * y;
     a = a / (double)height;
     a = 1.0 - a;
     a = a * h;
     return (float)a;
+}
+
+/* x of the centre of pixel column i, as CameraFrame.directions computes
+ * ((2 * (arange(W) + 0.5) / W - 1) * h * W / H).astype(float32): i + 0.5 is exact. */
+static float pixel_x(int i, int width, int height, double h) {
+    return image_x((double)i + 0.5, width, height, h);
+}
+
+/* y of the centre of pixel row j: ((1 - 2 * (arange(row0, row1) + 0.5) / H) * h). */
+static float pixel_y(int j, int height, double h) {
+    return image_y((double)j + 0.5, height, h);
 }
 
 /* Column terms of the direction, for columns [0, width): per column c, xs[4c..4c+3] =
@@ -114,6 +128,45 @@ static void column_terms(const struct pc_camera* cam, int width, int height, flo
         o[1] = cam->forward[0] + x * cam->right[0];
         o[2] = cam->forward[1] + x * cam->right[1];
         o[3] = cam->forward[2] + x * cam->right[2];
+    }
+}
+
+static float infinity(void) {
+    union pc_bits b;
+    b.u = 0x7F800000u;
+    return b.f;
+}
+
+/* Lane k of the packet made ready for a new ray: no hit yet, up to +inf. */
+static void lane_open(float* pk, int k) {
+    unsigned int* pku = (unsigned int*)pk;
+    pk[W_TFAR * 16 + k] = infinity();
+    pku[W_GEOM * 16 + k] = INVALID_ID;
+    pku[W_INST * 16 + k] = INVALID_ID;
+}
+
+/* Lane k of the packet made ready for a ray along d. */
+static void lane_ray(float* pk, int k, float dx, float dy, float dz) {
+    pk[W_DIR_X * 16 + k] = dx;
+    pk[W_DIR_Y * 16 + k] = dy;
+    pk[W_DIR_Z * 16 + k] = dz;
+    lane_open(pk, k);
+}
+
+/* Lane k's hit into item p of t (+inf on a miss), prim (-1), u, v (0). */
+static void store_hit(const float* pk, int k, long p, float* t, int* prim, float* u,
+                      float* v) {
+    const unsigned int* pku = (const unsigned int*)pk;
+    if (pku[W_GEOM * 16 + k] != INVALID_ID) {
+        t[p] = pk[W_TFAR * 16 + k];
+        prim[p] = (int)pku[W_PRIM * 16 + k];
+        u[p] = pk[W_U * 16 + k];
+        v[p] = pk[W_V * 16 + k];
+    } else {
+        t[p] = infinity();
+        prim[p] = -1;
+        u[p] = 0.0f;
+        v[p] = 0.0f;
     }
 }
 
@@ -186,9 +239,7 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                       float* t, int* prim, float* u, float* v) {
     struct pc_packet packet;
     float* pk;
-    unsigned int* pku;
     int* valid;
-    union pc_bits inf_bits;
     float ys[4 * 16];
     float ux = cam->up[0], uy = cam->up[1], uz = cam->up[2];
     double h = cam->tan_half_fov;
@@ -198,10 +249,8 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
     if (tile_w <= 0 || tile_h <= 0 || tile_w * tile_h != 16 || width <= 0 || height <= 0 ||
         row1 > height || band_rows <= 0 || band_rows % tile_h)
         return -1;
-    inf_bits.u = 0x7F800000u;
     packet_init(&packet, query_flags);
     pk = packet.pk;
-    pku = packet.pku;
     valid = packet.valid;
     column_terms(cam, width, height, scratch);
 
@@ -223,12 +272,8 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                     for (c = 0; c < tile_w; c++, k++) {
                         const float* xc = scratch + 4 * (tx + c < width ? tx + c : width - 1);
                         float inv = 1.0f / __builtin_sqrtf(xc[0] + yr[0]);
-                        pk[W_DIR_X * 16 + k] = (xc[1] + yr[1]) * inv;
-                        pk[W_DIR_Y * 16 + k] = (xc[2] + yr[2]) * inv;
-                        pk[W_DIR_Z * 16 + k] = (xc[3] + yr[3]) * inv;
-                        pk[W_TFAR * 16 + k] = inf_bits.f;
-                        pku[W_GEOM * 16 + k] = INVALID_ID;
-                        pku[W_INST * 16 + k] = INVALID_ID;
+                        lane_ray(pk, k, (xc[1] + yr[1]) * inv, (xc[2] + yr[2]) * inv,
+                                 (xc[3] + yr[3]) * inv);
                         if (row_ok && tx + c < width) {
                             valid[k] = -1;
                             lanes++;
@@ -243,19 +288,7 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                 for (r = 0; r < tile_h; r++) {
                     long row = (long)(ty + r) * width;
                     for (c = 0; c < tile_w; c++, k++) {
-                        long p = row + tx + c;
-                        if (!valid[k]) continue;
-                        if (pku[W_GEOM * 16 + k] != INVALID_ID) {
-                            t[p] = pk[W_TFAR * 16 + k];
-                            prim[p] = (int)pku[W_PRIM * 16 + k];
-                            u[p] = pk[W_U * 16 + k];
-                            v[p] = pk[W_V * 16 + k];
-                        } else {
-                            t[p] = inf_bits.f;
-                            prim[p] = -1;
-                            u[p] = 0.0f;
-                            v[p] = 0.0f;
-                        }
+                        if (valid[k]) store_hit(pk, k, row + tx + c, t, prim, u, v);
                     }
                 }
             }
@@ -282,6 +315,184 @@ void pc_directions(const struct pc_camera* cam, int width, int height, int row0,
             d[0] = (xc[1] + yx) * inv;
             d[1] = (xc[2] + yy_) * inv;
             d[2] = (xc[3] + yz) * inv;
+        }
+    }
+}
+
+/* Sub-pixel samples: the positions of phongcast.samples.SamplePattern (sample j of a pixel in
+ * stratum (j mod k, j div k), jittered by a counter-based hash of (pixel, j) keyed by the
+ * seed), the rays of CameraFrame.directions_at, bit for bit. */
+
+/* samples._mix: the "lowbias32" finalizer; unsigned arithmetic wraps as NumPy's uint32. */
+static unsigned int mix32(unsigned int z) {
+    z ^= z >> 16;
+    z *= 0x7FEB352Du;
+    z ^= z >> 15;
+    z *= 0x846CA68Bu;
+    return z ^ (z >> 16);
+}
+
+/* samples._unit: the top 24 bits as a float in [0, 1), exactly. */
+static float unit24(unsigned int z) { return (float)(z >> 8) * (1.0f / 16777216.0f); }
+
+/* A walk over the samples of a list of pixels, pixel-major: sample j of pixels[i], with
+ * what depends on the pixel alone (its column and row, its own hash) worked out once. */
+struct pc_samples {
+    const long* pixels;
+    int width;
+    int k;
+    unsigned int seed;
+    long i;     /* the pixel's place in the list */
+    int jx, jy; /* its stratum: the sample is j = jy k + jx */
+    double px, py;
+    unsigned int own; /* samples.jitter's hash of the pixel */
+};
+
+/* Starts the walk at sample 0 of pixels[i]. */
+static void samples_at(struct pc_samples* w, long i) {
+    long pixel = w->pixels[i];
+    w->i = i;
+    w->jx = w->jy = 0;
+    w->px = (double)(pixel % w->width);
+    w->py = (double)(pixel / w->width);
+    w->own = mix32((unsigned int)pixel ^ w->seed);
+}
+
+/* The next sample: the next stratum, or the next pixel's first. */
+static void samples_next(struct pc_samples* w) {
+    if (++w->jx < w->k) return;
+    w->jx = 0;
+    if (++w->jy < w->k) return;
+    samples_at(w, w->i + 1);
+}
+
+/* A block of 16 samples in lanes: each one's pixel column and row and its offset in the
+ * pixel in strata (j mod k + u, j div k + v). */
+struct pc_block {
+    double px[16], py[16], fx[16], fy[16];
+};
+
+/* The walk's next n (at most 16) samples into the block's first lanes, the spare lanes
+ * repeating lane 0, the walk left on the sample after them (`more`: there is one). */
+static void walk_block(struct pc_samples* w, int n, int more, struct pc_block* b) {
+    int lane;
+    for (lane = 0; lane < 16; lane++) {
+        int from = lane < n ? lane : 0;
+        if (lane < n) {
+            unsigned int z = mix32(w->own + (unsigned int)(w->jy * w->k + w->jx) * 0x9E3779B9u);
+            b->px[lane] = w->px;
+            b->py[lane] = w->py;
+            /* one sample (k = 1) is the pixel centre: px + 0.5 / 1 */
+            b->fx[lane] = w->k == 1 ? 0.5 : (double)w->jx + (double)unit24(z);
+            b->fy[lane] = w->k == 1 ? 0.5 : (double)w->jy + (double)unit24(mix32(z ^ w->seed));
+            if (lane + 1 < n || more) samples_next(w);
+        } else {
+            b->px[lane] = b->px[from];
+            b->py[lane] = b->py[from];
+            b->fx[lane] = b->fx[from];
+            b->fy[lane] = b->fy[from];
+        }
+    }
+}
+
+/* The block's positions in pixel units, in double as SamplePattern.positions: px + f / k;
+ * then the unit directions through them as CameraFrame.directions_at, per lane
+ * ((f + x r) + y u) * (1 / sqrt((1 + x x) + y y)) in float, x and y on the image plane.
+ * Lane by lane over arrays: the compiler vectorizes the divisions and the square root. */
+static void block_rays(const struct pc_camera* cam, int width, int height, int k,
+                       const struct pc_block* b, double* x, double* y, float* dx, float* dy,
+                       float* dz) {
+    double kd = (double)k, h = cam->tan_half_fov;
+    int lane;
+    for (lane = 0; lane < 16; lane++) {
+        float xi, yi, inv;
+        x[lane] = b->px[lane] + b->fx[lane] / kd;
+        y[lane] = b->py[lane] + b->fy[lane] / kd;
+        xi = image_x(x[lane], width, height, h);
+        yi = image_y(y[lane], height, h);
+        inv = 1.0f / __builtin_sqrtf((1.0f + xi * xi) + yi * yi);
+        dx[lane] = ((cam->forward[0] + xi * cam->right[0]) + yi * cam->up[0]) * inv;
+        dy[lane] = ((cam->forward[1] + xi * cam->right[1]) + yi * cam->up[1]) * inv;
+        dz[lane] = ((cam->forward[2] + xi * cam->right[2]) + yi * cam->up[2]) * inv;
+    }
+}
+
+static void walk_start(struct pc_samples* w, const long* pixels, int width, int k,
+                       unsigned int seed, long i) {
+    w->pixels = pixels;
+    w->width = width;
+    w->k = k;
+    w->seed = seed;
+    samples_at(w, i);
+}
+
+/* Traces the k x k samples of each of pixels[0..count) (flat indices into a width x height
+ * image), pixel-major: sample j of pixels[i] is item i k k + j of t (+inf on a miss), prim
+ * (-1), u, v (0). The pixels come in chunks of `chunk` from *next_pixel on, which the threads
+ * calling this at once share (taken atomically); the samples go 16 consecutive ones to a
+ * packet (one pixel's 16 at k = 4: coherent rays), and with chunk k k a multiple of 16 every
+ * packet holds the same samples whichever thread traces it. Returns the number of rays
+ * traced, or a negative number on bad arguments. */
+long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct pc_camera* cam,
+                      int width, int height, const long* pixels, int count, int k,
+                      unsigned int seed, int* next_pixel, int chunk, unsigned int query_flags,
+                      float* t, int* prim, float* u, float* v) {
+    struct pc_packet packet;
+    float* pk;
+    int* valid;
+    struct pc_samples walk;
+    struct pc_block block;
+    double x[16], y[16];
+    long per = (long)k * k, traced = 0, s, s1;
+    int p0, lane;
+
+    if (width <= 0 || height <= 0 || count < 0 || k <= 0 || chunk <= 0) return -1;
+    packet_init(&packet, query_flags);
+    pk = packet.pk;
+    valid = packet.valid;
+    while ((p0 = grab_rows(next_pixel, chunk)) < count) {
+        s1 = (long)(p0 + chunk < count ? p0 + chunk : count) * per;
+        walk_start(&walk, pixels, width, k, seed, p0);
+        for (s = (long)p0 * per; s < s1; s += 16) {
+            int lanes = s1 - s < 16 ? (int)(s1 - s) : 16;
+            walk_block(&walk, lanes, s + 16 < s1, &block);
+            block_rays(cam, width, height, k, &block, x, y, pk + W_DIR_X * 16,
+                       pk + W_DIR_Y * 16, pk + W_DIR_Z * 16);
+            for (lane = 0; lane < 16; lane++) {
+                lane_open(pk, lane);
+                valid[lane] = lane < lanes ? -1 : 0;
+            }
+            intersect16(valid, scene, pk, &packet.args);
+            for (lane = 0; lane < lanes; lane++) store_hit(pk, lane, s + lane, t, prim, u, v);
+            traced += lanes;
+        }
+    }
+    return traced;
+}
+
+/* The positions (x, y, count k k each) and directions (count k k x 3) of the samples
+ * pc_trace_samples traces, by the same arithmetic: lets the Python side check them against
+ * SamplePattern.positions and CameraFrame.directions_at bit for bit. */
+void pc_sample_rays(const struct pc_camera* cam, int width, int height, const long* pixels,
+                    int count, int k, unsigned int seed, double* x, double* y, float* dirs) {
+    struct pc_samples walk;
+    struct pc_block block;
+    double bx[16], by[16];
+    float d[3][16];
+    long n = (long)count * k * k, s;
+    int lane;
+    if (count <= 0) return;
+    walk_start(&walk, pixels, width, k, seed, 0);
+    for (s = 0; s < n; s += 16) {
+        int lanes = n - s < 16 ? (int)(n - s) : 16;
+        walk_block(&walk, lanes, s + 16 < n, &block);
+        block_rays(cam, width, height, k, &block, bx, by, d[0], d[1], d[2]);
+        for (lane = 0; lane < lanes; lane++) {
+            x[s + lane] = bx[lane];
+            y[s + lane] = by[lane];
+            dirs[3 * (s + lane)] = d[0][lane];
+            dirs[3 * (s + lane) + 1] = d[1][lane];
+            dirs[3 * (s + lane) + 2] = d[2][lane];
         }
     }
 }
