@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .choices import DEFAULT_COMPRESSION
+from .cores import cores
 from .errors import SceneError
 from .layers import Layers
 
@@ -334,7 +335,7 @@ def write_exr(path: Path, layers: Layers, metadata: dict[str, str] | None = None
 
     # Every compression but NONE works on blocks of scanlines independently: OpenEXR's
     # thread pool (off by default) compresses them on every core, 1.6x faster on two.
-    OpenEXR.set_global_thread_count(os.cpu_count() or 1)
+    OpenEXR.set_global_thread_count(cores())
     name = "NO" if compression == "none" else compression.upper()  # OpenEXR's NO_COMPRESSION
     header = {"compression": getattr(OpenEXR, f"{name}_COMPRESSION"),
               "type": OpenEXR.scanlineimage}
@@ -407,7 +408,7 @@ def preview_rgb8(beauty: np.ndarray, exposure: float = 0.0) -> np.ndarray:
 
     # NumPy releases the GIL in its loops: the bands are encoded on every core (1920x1080
     # under load: 0.06-0.12 s against 0.07-0.23 s on one thread, measured)
-    with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(cores()) as pool:
         list(pool.map(encode, range(0, beauty.shape[0], PREVIEW_ROWS)))
     return out
 

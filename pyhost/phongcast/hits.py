@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -14,6 +13,7 @@ from embreex.mesh_construction import TriangleMesh
 
 from .buffers import aligned_empty, aligned_full
 from .camera import CameraFrame
+from .cores import cores
 from .embree import packet_tracer
 from .geometry import SceneGeometry
 
@@ -129,7 +129,7 @@ def trace_primary(tracer: Tracer, frame: CameraFrame, threads: int | None = None
         hits = HitBuffer(frame.width, frame.height, *(aligned_empty(n, dtype) for dtype in
                                                       HitBuffer.ARRAYS.values()))
         tracer.packets.trace(tracer.native, frame, (hits.t, hits.prim, hits.u, hits.v),
-                             threads or os.cpu_count() or 1)
+                             threads or cores())
         return hits
     hits = HitBuffer.empty(frame.width, frame.height)
     if tracer.embree is None:
@@ -141,7 +141,7 @@ def trace_primary(tracer: Tracer, frame: CameraFrame, threads: int | None = None
         dirs = frame.directions(row0, min(row0 + band_rows, frame.height))
         hits.fill(row0 * width, tracer.embree.run(origins[: len(dirs)], dirs, output=1))
 
-    with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(threads or cores()) as pool:
         list(pool.map(trace_band, range(0, frame.height, band_rows)))
     return hits
 
@@ -163,6 +163,6 @@ def trace_samples(tracer: Tracer, frame: CameraFrame, x: np.ndarray, y: np.ndarr
         dirs = frame.directions_at(x[span], y[span])
         hits.fill(start, tracer.embree.run(origins[: len(dirs)], dirs, output=1))
 
-    with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(threads or cores()) as pool:
         list(pool.map(trace_band, range(0, len(x), BAND_SAMPLES)))
     return hits

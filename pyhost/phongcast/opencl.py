@@ -28,6 +28,7 @@ from .accuracy import (
     max_shininess,
 )
 from .choices import PRECISIONS
+from .cores import cores, limited
 from .errors import OpenCLError
 from .hits import HitBuffer
 from .layers import Layers
@@ -77,6 +78,8 @@ class DeviceInfo:
 
 def _all_devices() -> list:
     cl = _cl()
+    if limited():  # PoCL's CPU device reads it once, when its platform starts
+        os.environ.setdefault("POCL_MAX_PTHREAD_COUNT", str(cores()))
     try:
         platforms = cl.get_platforms()
     except cl.Error:  # no ICD loader or no platform

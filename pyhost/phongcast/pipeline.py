@@ -38,6 +38,7 @@ from .choices import (
     SAMPLINGS,
     square_root,
 )
+from .cores import cores
 from .errors import FieldError, SceneError
 from .film import all_or_nothing, atomic_path, encode_png, output_refusal, write_exr
 from .geometry import SceneGeometry, build_geometry
@@ -414,7 +415,7 @@ def render(scene: Scene | str | Path, options: RenderOptions | None = None, *,
         hits = trace_primary(tracer, timed)
         lap("trace")
         # the rays' share of the trace stage: their thread-seconds over the threads that traced
-        seconds["rays"] = min(timed.seconds / (os.cpu_count() or 1), seconds["trace"])
+        seconds["rays"] = min(timed.seconds / cores(), seconds["trace"])
         seconds["trace"] -= seconds["rays"]
         visibility = _shadows(tracer, hits, inputs, slots)
         if visibility is not None:  # a stage of its own, only when there are shadows

@@ -21,11 +21,11 @@ by it) and go to infinity for a directional light.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .cores import cores
 from .hits import BAND_ROWS, HitBuffer, Tracer
 from .reference import dot, hit_surface, incident_light, normalize
 from .tables import L_POSITION, ShadingInputs
@@ -141,6 +141,6 @@ def trace_shadows(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
             visibility.traced[word, pixels] |= bit
             visibility.bits[word, pixels[blocked]] &= ~bit
 
-    with ThreadPoolExecutor(threads or os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(threads or cores()) as pool:
         list(pool.map(trace_band, range(0, hits.height, band_rows)))
     return visibility
