@@ -15,11 +15,13 @@ does not pay for it.
 
 from __future__ import annotations
 
+import copy
 import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .cores import ENVIRONMENT, cores
 from .errors import SceneError
 from .frames import FramePattern, render_frame, scene_digest
 from .model import Scene
@@ -82,13 +84,32 @@ def run_job(job: FrameJob) -> int:
     return job.frame
 
 
+# Two of Dask's settings that a LocalCluster's workers start without, each measured to cost
+# CPU on the cores that render (docs/cluster.md): the worker's statistical profiler (a thread
+# that samples the running task's stack every 10 ms), and glibc's MALLOC_TRIM_THRESHOLD_, which
+# Dask sets to 64 KiB to hand memory back promptly: setting it fixes glibc's mmap threshold at
+# 128 KiB, so that every image-sized array of every frame is a new mapping whose pages the
+# kernel faults in and zeroes again (2.5x the page faults, 1.4x the system time).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+
+
 def local_cluster(workers: int):
-    """A LocalCluster of `workers` processes, one thread each (a frame already uses every
-    core: Embree's threads and PoCL's), without a dashboard, quiet."""
+    """A LocalCluster of `workers` processes, one frame at a time each, without a dashboard,
+    quiet. They share this machine's cores: each renders on cores() // workers threads (at
+    least 1; PHONGCAST_THREADS, set in its environment before anything starts its thread
+    pools), rather than every worker starting threads for every core."""
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        dashboard_address=None, silence_logs=logging.ERROR)
+    share = {ENVIRONMENT: str(max(1, cores() // workers))}
+    with dask.config.set(WORKER_CONFIG):
+        # a copy for the nannies, which give it to every worker they start (a restarted one
+        # too): their own would follow this process's config once the block has ended
+        config = copy.deepcopy(dask.config.config)
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None, silence_logs=logging.ERROR, env=share,
+                            config=config)
 
 
 def render_distributed(client, scene: Scene, frames: Iterable[int], exr: FramePattern,
