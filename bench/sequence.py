@@ -5,17 +5,34 @@ serial sequence (`phongcast sequence`, one process), and a 2-worker Dask LocalCl
     .venv/bin/python -m phongcast.bench.sequence --quick    # 6 frames at 320x180, seconds
 
 The scene is made in code: a bumpy sphere of about 70,000 triangles (a latitude-longitude grid
-with its radius displaced) on a floor, written as a PLY file beside a TOML scene with a
-[sequence]: the camera orbits it once, the point light moves and the shininess rises. Every
-layer is rendered and written (EXR, no PNG). One process per frame is timed on the first
-`per_process` frames only (each costs a whole start-up); the other paths render every frame.
-The cluster's start-up is timed apart from its frames; the overhead per frame is the
-distributed path's frame time over the serial path's, minus one. Prints one JSON document.
+with its radius displaced, the size of the Stanford bunny) on a floor, written as a PLY file
+beside a TOML scene with a [sequence]: the camera orbits it once, the point light moves and the
+shininess rises. Every layer is rendered and written (EXR, no PNG). One process per frame is
+timed on the first `per_process` frames only (each costs a whole start-up); the other paths
+render every frame, the serial one on every core of this machine, the cluster's two workers on
+their share of the same cores (cluster.local_cluster).
+
+What is measured (docs/cluster.md, "Throughput"):
+- fps: frames over the seconds of the whole run (the serial path's scene loading included; the
+  cluster's own start, until its workers are connected, timed apart as `startup_seconds`);
+- frame_seconds, the steady state: the slope of a least-squares line through the times at
+  which the frames are written, against their count, leaving out the first `warm` frames (they
+  hold the one-off start of each process: the scene read, the first BVH, the kernel built or
+  loaded from PoCL's cache); `warm_seconds` is the time to those first frames;
+- cpu_seconds_per_frame: the processes' CPU time (user and system, every thread; for the
+  cluster this process with its scheduler and nannies, and the workers) over the steady frames;
+- on the cluster, from Dask's task stream: `task_seconds`, a frame's mean time on its worker
+  (render and write), and `wait_seconds`, a worker's mean wait between two of its tasks (what
+  scheduling and the results' way back cost it);
+- cluster_overhead_per_frame = the cluster's frame_seconds over the serial path's, minus one
+  (the issue's target: at most 0.10); negative where the cluster is the faster.
+Prints one JSON document.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import subprocess
@@ -37,10 +54,16 @@ class Plan:
     height: int
     per_process: int  # frames rendered one process each
     grid: int  # the bumpy sphere's latitude and longitude steps: 2 grid (grid - 1) triangles
+    warm: int  # the first frames, left out of the steady state: at least one a worker
+
+    def __post_init__(self) -> None:
+        if not WORKERS <= self.warm < self.frames:
+            raise ValueError(f"warm must be from {WORKERS} to frames - 1")
 
 
-FULL = Plan(frames=48, width=1280, height=720, per_process=8, grid=187)
-QUICK = Plan(frames=6, width=320, height=180, per_process=2, grid=60)
+WORKERS = 2  # the cluster's
+FULL = Plan(frames=48, width=1280, height=720, per_process=8, grid=187, warm=4)
+QUICK = Plan(frames=6, width=320, height=180, per_process=2, grid=60, warm=2)
 
 
 def bumpy_sphere(grid: int) -> tuple[np.ndarray, np.ndarray]:
@@ -128,47 +151,129 @@ def per_process(scene: Path, out: Path, frames: int) -> float:
     return time.perf_counter() - start
 
 
+class Clock:
+    """The times at which frames are written (an on_frame callback), and the CPU time of this
+    process and its children (the cluster's workers) when the first `warm` are."""
+
+    def __init__(self, warm: int) -> None:
+        import psutil
+
+        self.warm, self.process = warm, psutil.Process()
+        self.start = time.perf_counter()
+        self.written: list[float] = []
+        self.cpu_warm = 0.0
+
+    def cpu(self) -> float:
+        import psutil
+
+        total = 0.0
+        for p in [self.process, *self.process.children(recursive=True)]:
+            try:
+                times = p.cpu_times()
+            except psutil.Error:  # gone since it was listed
+                continue
+            total += times.user + times.system
+        return total
+
+    def __call__(self, k: int) -> None:
+        self.written.append(time.perf_counter())
+        if len(self.written) == self.warm:
+            self.cpu_warm = self.cpu()
+
+    def figures(self) -> dict[str, float]:
+        """The steady state: the slope of the written times against their count, after the
+        warm frames (frames are written in pairs on two workers: a line through them all, not
+        the first and the last, is their rate), and the CPU seconds a frame over them."""
+        steady = np.array(self.written[self.warm - 1:])
+        slope = np.polyfit(np.arange(len(steady)), steady, 1)[0]
+        return {"frame_seconds": round(float(slope), 4),
+                "warm_seconds": round(self.written[self.warm - 1] - self.start, 3),
+                "cpu_seconds_per_frame": round((self.cpu() - self.cpu_warm)
+                                               / (len(steady) - 1), 4)}
+
+
+def task_figures(tasks: list[dict]) -> dict[str, float]:
+    """A task's mean seconds computing on its worker, and a worker's mean wait between the end
+    of one of its tasks and the start of its next, from Dask's task stream; each worker's first
+    task (its start-up) left out."""
+    by_worker: dict[str, list[tuple[float, float]]] = {}
+    for task in tasks:
+        for span in task["startstops"]:
+            if span["action"] == "compute":
+                by_worker.setdefault(task["worker"], []).append((span["start"], span["stop"]))
+    computes, waits = [], []
+    for spans in by_worker.values():
+        spans = sorted(spans)[1:]
+        computes += [stop - start for start, stop in spans]
+        waits += [b[0] - a[1] for a, b in itertools.pairwise(spans)]
+    return {"task_seconds": round(float(np.mean(computes)) if computes else 0.0, 4),
+            "wait_seconds": round(float(np.mean(waits)) if waits else 0.0, 4)}
+
+
+def written(folder: Path, prefix: str) -> int:
+    """How many frames of a path are in the folder, removed once counted: the next path must not
+    pay for writing back this one's gigabytes of dirty pages (the kernel throttles writers once
+    they pass its dirty limit); unwritten, they go without a disk write."""
+    frames = sorted(folder.glob(f"{prefix}-*.exr"))
+    for frame in frames:
+        frame.unlink()
+    return len(frames)
+
+
 def run(plan: Plan, folder: Path) -> dict[str, object]:
-    from distributed import Client
+    from distributed import Client, get_task_stream
 
     from phongcast import load_scene
     from phongcast.cluster import local_cluster
+    from phongcast.cores import cores
     from phongcast.frames import FramePattern
     from phongcast.readers import load_sequence
     from phongcast.sequencer import render_sequence
 
     scene_file, triangles = write_scene(folder, plan)
     process_seconds = per_process(scene_file, folder, plan.per_process)
+    process_frames = written(folder, "p")
 
-    start = time.perf_counter()  # the serial path as `phongcast sequence` runs it: load too
+    serial = Clock(plan.warm)  # the serial path as `phongcast sequence` runs it: load too
     scene = load_scene(scene_file)
     render_sequence(scene, load_sequence(scene_file, scene), FramePattern(str(folder /
-                                                                              "s-####.exr")))
-    serial_seconds = time.perf_counter() - start
+                                                                              "s-####.exr")),
+                    on_frame=serial)
+    serial_seconds = serial.written[-1] - serial.start
+    serial_figures = serial.figures()
+    serial_frames = written(folder, "s")
 
     start = time.perf_counter()
-    with local_cluster(2) as cluster, Client(cluster) as client:
-        client.wait_for_workers(2)
+    with local_cluster(WORKERS) as cluster, Client(cluster) as client:
+        client.wait_for_workers(WORKERS)
         startup = time.perf_counter() - start
-        start = time.perf_counter()
-        render_sequence(scene, load_sequence(scene_file, scene),
-                        FramePattern(str(folder / "d-####.exr")), client=client)
-        cluster_seconds = time.perf_counter() - start
+        distributed = Clock(plan.warm)
+        with get_task_stream(client) as stream:
+            render_sequence(scene, load_sequence(scene_file, scene),
+                            FramePattern(str(folder / "d-####.exr")), client=client,
+                            on_frame=distributed)
+        cluster_seconds = distributed.written[-1] - distributed.start
+        cluster_figures = distributed.figures()  # before the workers stop
+    cluster_frames = written(folder, "d")
 
     def fps(frames: int, seconds: float) -> float:
         return round(frames / seconds, 3)
 
     return {"frames": plan.frames, "width": plan.width, "height": plan.height,
-            "triangles": triangles, "layers": "all",
-            "per_process": {"frames": plan.per_process,
-                            "fps": fps(plan.per_process, process_seconds)},
-            "serial": {"frames": plan.frames, "fps": fps(plan.frames, serial_seconds)},
-            "cluster_2_workers": {"frames": plan.frames,
-                                  "fps": fps(plan.frames, cluster_seconds),
-                                  "startup_seconds": round(startup, 3)},
+            "triangles": triangles, "layers": "all", "cores": cores(),
+            "per_process": {"frames": process_frames,
+                            "fps": fps(plan.per_process, process_seconds),
+                            "frame_seconds": round(process_seconds / plan.per_process, 4)},
+            "serial": {"frames": serial_frames, "fps": fps(plan.frames, serial_seconds),
+                       **serial_figures},
+            f"cluster_{WORKERS}_workers": {
+                "frames": cluster_frames, "fps": fps(plan.frames, cluster_seconds),
+                "startup_seconds": round(startup, 3), **cluster_figures,
+                **task_figures(stream.data)},
             "serial_over_per_process": round(process_seconds / plan.per_process
                                              / (serial_seconds / plan.frames), 2),
-            "cluster_overhead_per_frame": round(cluster_seconds / serial_seconds - 1, 3)}
+            "cluster_overhead_per_frame": round(cluster_figures["frame_seconds"]
+                                                / serial_figures["frame_seconds"] - 1, 3)}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,10 +18,14 @@ def test_bumpy_sphere_is_closed():
 
 
 def test_tiny_run_measures_every_path(tmp_path):
-    plan = Plan(frames=3, width=48, height=32, per_process=1, grid=16)
+    plan = Plan(frames=3, width=48, height=32, per_process=1, grid=16, warm=2)
     result = run(plan, tmp_path)
     assert result["triangles"] == 2 * 16 * 15
-    for path in ("per_process", "serial", "cluster_2_workers"):
+    for path, count in (("per_process", 1), ("serial", 3), ("cluster_2_workers", 3)):
         assert result[path]["fps"] > 0, path
-    for prefix, count in (("p", 1), ("s", 3), ("d", 3)):
-        assert len(list(tmp_path.glob(f"{prefix}-*.exr"))) == count, prefix
+        assert result[path]["frames"] == count, path  # EXRs found, then removed
+    assert not list(tmp_path.glob("*.exr"))
+    for path in ("serial", "cluster_2_workers"):
+        assert result[path]["frame_seconds"] > 0, path
+        assert result[path]["cpu_seconds_per_frame"] >= 0, path  # CPU ticks: 0 when tiny
+    assert result["cluster_2_workers"]["task_seconds"] > 0
