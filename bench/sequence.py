@@ -22,8 +22,9 @@ What is measured (docs/cluster.md, "Throughput"):
 - cpu_seconds_per_frame: the processes' CPU time (user and system, every thread; for the
   cluster this process with its scheduler and nannies, and the workers) over the steady frames;
 - on the cluster, from Dask's task stream: `task_seconds`, a frame's mean time on its worker
-  (render and write), and `wait_seconds`, a worker's mean wait between two of its tasks (what
-  scheduling and the results' way back cost it);
+  (render and write), `wait_seconds`, a worker's mean wait between two of its tasks (what
+  scheduling and the results' way back cost it), and `worker_startup_seconds`, what a worker's
+  first task takes beyond the others (one-off: not a cost per frame);
 - cluster_overhead_per_frame = the cluster's frame_seconds over the serial path's, minus one
   (the issue's target: at most 0.10); negative where the cluster is the faster.
 Prints one JSON document.
@@ -193,21 +194,25 @@ class Clock:
 
 
 def task_figures(tasks: list[dict]) -> dict[str, float]:
-    """A task's mean seconds computing on its worker, and a worker's mean wait between the end
-    of one of its tasks and the start of its next, from Dask's task stream; each worker's first
-    task (its start-up) left out."""
+    """From Dask's task stream: a task's mean seconds computing on its worker and a worker's
+    mean wait between the end of one of its tasks and the start of its next, each worker's
+    first task left out; and that first task's mean excess over the others (the worker's
+    start-up: the scene read, its BVH, the OpenCL program built or loaded)."""
     by_worker: dict[str, list[tuple[float, float]]] = {}
     for task in tasks:
         for span in task["startstops"]:
             if span["action"] == "compute":
                 by_worker.setdefault(task["worker"], []).append((span["start"], span["stop"]))
-    computes, waits = [], []
+    firsts, computes, waits = [], [], []
     for spans in by_worker.values():
-        spans = sorted(spans)[1:]
+        first, *spans = sorted(spans)
+        firsts.append(first[1] - first[0])
         computes += [stop - start for start, stop in spans]
         waits += [b[0] - a[1] for a, b in itertools.pairwise(spans)]
-    return {"task_seconds": round(float(np.mean(computes)) if computes else 0.0, 4),
-            "wait_seconds": round(float(np.mean(waits)) if waits else 0.0, 4)}
+    task = float(np.mean(computes)) if computes else 0.0
+    return {"task_seconds": round(task, 4),
+            "wait_seconds": round(float(np.mean(waits)) if waits else 0.0, 4),
+            "worker_startup_seconds": round(float(np.mean(firsts)) - task, 3)}
 
 
 def written(folder: Path, prefix: str) -> int:

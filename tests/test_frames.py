@@ -188,18 +188,20 @@ def test_killed_worker_costs_only_a_retry(client, orbit, serial, tmp_path):
     assert victim not in client.run(os.getpid).values()
 
 
-def _worker_settings() -> tuple[str | None, bool, bool]:
+def _worker_settings() -> tuple[str | None, ...]:
     import dask
 
-    return (os.environ.get("PHONGCAST_THREADS"), "MALLOC_TRIM_THRESHOLD_" in os.environ,
+    return (os.environ.get("PHONGCAST_THREADS"), os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            os.environ.get("MALLOC_MMAP_THRESHOLD_"),
             dask.config.get("distributed.worker.profile.enabled"))
 
 
 def test_workers_share_the_cores(client):
-    # each of the 2 workers renders on its half of this machine's cores (at least one), with
-    # glibc's own mmap threshold and no profiler: the one restarted after a kill too
+    # each of the 2 workers renders on its half of this machine's cores (at least one), keeps
+    # up to 1 GiB that its frames free and runs no profiler: the one restarted after a kill too
     share = str(max(1, (os.cpu_count() or 1) // 2))
-    assert list(client.run(_worker_settings).values()) == [(share, False, False)] * 2
+    expected = (share, str(1 << 30), str(1 << 25), False)
+    assert list(client.run(_worker_settings).values()) == [expected] * 2
 
 
 def run(*args, cwd=None):

@@ -84,14 +84,18 @@ def run_job(job: FrameJob) -> int:
     return job.frame
 
 
-# Two of Dask's settings that a LocalCluster's workers start without, each measured to cost
-# CPU on the cores that render (docs/cluster.md): the worker's statistical profiler (a thread
-# that samples the running task's stack every 10 ms), and glibc's MALLOC_TRIM_THRESHOLD_, which
-# Dask sets to 64 KiB to hand memory back promptly: setting it fixes glibc's mmap threshold at
-# 128 KiB, so that every image-sized array of every frame is a new mapping whose pages the
-# kernel faults in and zeroes again (2.5x the page faults, 1.4x the system time).
+# Dask's settings that a LocalCluster's workers start without, each measured to cost CPU on
+# the cores that render (docs/cluster.md): the worker's statistical profiler (a thread that
+# samples the running task's stack every 10 ms), and glibc's MALLOC_TRIM_THRESHOLD_ of 64 KiB,
+# which Dask sets to hand memory back promptly. Setting it fixes glibc's mmap threshold at 128
+# KiB, so that every image-sized array of every frame was a new mapping whose pages the kernel
+# faulted in and zeroed again. A worker keeps instead what its frames free for its next ones:
+# arrays up to 32 MiB (glibc's largest mmap threshold) come from the heap, and up to 1 GiB
+# freed at its top stays there (the task's thread has an arena of its own, which glibc's
+# dynamic thresholds left faulting 1,400-2,400 pages a frame).
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
-                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+                 "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": str(2**30),
+                 "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": str(2**25)}
 
 
 def local_cluster(workers: int):
