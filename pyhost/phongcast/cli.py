@@ -325,7 +325,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="render frames A to B (both included) of the sequence's range")
     where = s.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_workers, metavar="N",
-                       help="render on a local Dask cluster of N worker processes")
+                       help="render on a local Dask cluster of N worker processes, which "
+                            "share this machine's cores (cores/N threads each)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="render on the Dask cluster of the scheduler at ADDRESS "
                             "(tcp://host:8786)")

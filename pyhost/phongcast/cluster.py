@@ -91,8 +91,8 @@ def run_job(job: FrameJob) -> int:
 # KiB, so that every image-sized array of every frame was a new mapping whose pages the kernel
 # faulted in and zeroed again. A worker keeps instead what its frames free for its next ones:
 # arrays up to 32 MiB (glibc's largest mmap threshold) come from the heap, and up to 1 GiB
-# freed at its top stays there (the task's thread has an arena of its own, which glibc's
-# dynamic thresholds left faulting 1,400-2,400 pages a frame).
+# freed at its top stays there (glibc's dynamic thresholds, with the task on a thread of
+# Dask's and so an arena of its own, left it faulting 1,200-2,400 pages a frame).
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
                  "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": str(2**30),
                  "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": str(2**25)}
