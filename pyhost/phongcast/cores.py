@@ -1,8 +1,9 @@
 """How many threads a process renders on: every core, or the share PHONGCAST_THREADS gives it.
 
-A frame's stages run on threads: Embree's BVH build, the tracing and shadow bands, PoCL's
-kernel threads, OpenEXR's and the PNG preview's encoders. One process alone renders on every
-core (os.cpu_count()). Where several processes share a machine's cores (the workers of a
+A frame's stages run on threads: the tracing and shadow bands, PoCL's kernel threads,
+OpenEXR's and the PNG preview's encoders (Embree's BVH build keeps its own pool: told fewer
+threads, it spins; docs/cluster.md). One process alone renders on every core
+(os.cpu_count()). Where several processes share a machine's cores (the workers of a
 LocalCluster, or several `dask worker` processes on one host), PHONGCAST_THREADS gives each
 its share before it starts: two workers on two cores then run one thread each, rather than
 four threads each that preempt one another (docs/cluster.md). The count changes no pixel.
@@ -34,6 +35,6 @@ def cores() -> int:
 
 
 def limited() -> bool:
-    """Whether PHONGCAST_THREADS sets the count (libraries that start their own threads are
-    then told it; otherwise they keep their own default, every core)."""
+    """Whether PHONGCAST_THREADS sets the count: PoCL, which starts its own threads, is then
+    told it; otherwise it keeps its own default, every core."""
     return bool(os.environ.get(ENVIRONMENT, "").strip())
