@@ -6,7 +6,8 @@ threads, it spins; docs/cluster.md). One process alone renders on every core
 (os.cpu_count()). Where several processes share a machine's cores (the workers of a
 LocalCluster, or several `dask worker` processes on one host), PHONGCAST_THREADS gives each
 its share before it starts: two workers on two cores then run one thread each, rather than
-four threads each that preempt one another (docs/cluster.md). The count changes no pixel.
+two each, four threads on two cores that preempt one another (docs/cluster.md). The count
+changes no pixel.
 """
 
 from __future__ import annotations
