@@ -335,7 +335,11 @@ def write_exr(path: Path, layers: Layers, metadata: dict[str, str] | None = None
 
     # Every compression but NONE works on blocks of scanlines independently: OpenEXR's
     # thread pool (off by default) compresses them on every core, 1.6x faster on two.
-    OpenEXR.set_global_thread_count(cores())
+    # Uncompressed, or on one thread, the pool only hands the lines over (0: the calling
+    # thread writes them): 9 ms of CPU less a 1280x720 frame of every layer on two threads,
+    # 24 ms on one, no slower (measured, docs/cluster.md)
+    threads = cores()
+    OpenEXR.set_global_thread_count(0 if compression == "none" or threads == 1 else threads)
     name = "NO" if compression == "none" else compression.upper()  # OpenEXR's NO_COMPRESSION
     header = {"compression": getattr(OpenEXR, f"{name}_COMPRESSION"),
               "type": OpenEXR.scanlineimage}
