@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .choices import DEFAULT_COMPRESSION
+from .cores import cores
 from .errors import SceneError
 from .layers import Layers
 from .png import png_chunks
@@ -335,7 +336,11 @@ def write_exr(path: Path, layers: Layers, metadata: dict[str, str] | None = None
 
     # Every compression but NONE works on blocks of scanlines independently: OpenEXR's
     # thread pool (off by default) compresses them on every core, 1.6x faster on two.
-    OpenEXR.set_global_thread_count(os.cpu_count() or 1)
+    # Uncompressed, or on one thread, the pool only hands the lines over (0: the calling
+    # thread writes them): 9 ms of CPU less a 1280x720 frame of every layer on two threads,
+    # 24 ms on one, no slower (measured, docs/cluster.md)
+    threads = cores()
+    OpenEXR.set_global_thread_count(0 if compression == "none" or threads == 1 else threads)
     name = "NO" if compression == "none" else compression.upper()  # OpenEXR's NO_COMPRESSION
     header = {"compression": getattr(OpenEXR, f"{name}_COMPRESSION"),
               "type": OpenEXR.scanlineimage}
@@ -408,7 +413,7 @@ def preview_rgb8(beauty: np.ndarray, exposure: float = 0.0) -> np.ndarray:
 
     # NumPy releases the GIL in its loops: the bands are encoded on every core (1920x1080
     # under load: 0.06-0.12 s against 0.07-0.23 s on one thread, measured)
-    with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(cores()) as pool:
         list(pool.map(encode, range(0, beauty.shape[0], PREVIEW_ROWS)))
     return out
 

@@ -28,6 +28,7 @@ from .choices import (
     DEFAULT_COMPRESSION,
     square_root,
 )
+from .cores import cores
 from .errors import FieldError, SceneError
 from .geometry import SceneGeometry, build_geometry
 from .hits import HitBuffer, Tracer, trace_primary
@@ -231,7 +232,7 @@ def render(scene: Scene | str | Path, options: RenderOptions | None = None, *,
         hits = trace_primary(tracer, timed)
         lap("trace")
         # the rays' share of the trace stage: their thread-seconds over the threads that traced
-        seconds["rays"] = min(timed.seconds / (os.cpu_count() or 1), seconds["trace"])
+        seconds["rays"] = min(timed.seconds / cores(), seconds["trace"])
         seconds["trace"] -= seconds["rays"]
         visibility = _shadows(tracer, hits, inputs, slots)
         if visibility is not None:  # a stage of its own, only when there are shadows

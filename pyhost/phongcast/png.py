@@ -10,13 +10,14 @@ for 583 kB, this 20 ms (28 ms of CPU on 2 cores) for 576 kB, measured in one pro
 from __future__ import annotations
 
 import itertools
-import os
 import struct
 import zlib
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+
+from .cores import cores
 
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
 UP = 2  # PNG's filter type 2: each byte minus the byte above it, modulo 256
@@ -54,7 +55,7 @@ def png_chunks(rgb8: np.ndarray, threads: int | None = None) -> Iterator[bytes]:
     other. zlib releases the GIL while it deflates, so the bands compress side by side."""
     height, width, _ = rgb8.shape
     filtered = up_filtered(rgb8)
-    threads = threads or os.cpu_count() or 1
+    threads = threads or cores()
     bands = max(1, min(threads, height // BAND_ROWS))
     edges = np.linspace(0, height, bands + 1).astype(int)
     pieces = [memoryview(filtered[a:b].reshape(-1)) for a, b in itertools.pairwise(edges)]

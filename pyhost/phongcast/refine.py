@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 
 import numpy as np
 
+from .cores import cores
 from .embree import PacketTracer, run_threads
 from .geometry import SceneGeometry
 from .hits import HitBuffer
@@ -98,7 +98,7 @@ def discontinuities(hits: HitBuffer, beauty: np.ndarray, geometry: SceneGeometry
     tests the image on `threads` threads (all cores by default); None: NumPy."""
     ids, normals = surface_ids(geometry), face_normals(geometry, packets)
     if packets is not None:
-        refine = _native(packets, hits, beauty, ids, normals, threads or os.cpu_count() or 1)
+        refine = _native(packets, hits, beauty, ids, normals, threads or cores())
     else:
         refine = _numpy(hits, beauty, ids, normals)
     return np.flatnonzero(refine)

@@ -27,11 +27,11 @@ NumPy code below, which is what traces where the shim is unavailable (embreex's 
 from __future__ import annotations
 
 import ctypes
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .cores import cores
 from .embree import ShimLight, ShimShadowRule, ShimShadowScene
 from .hits import BAND_ROWS, HitBuffer, Tracer
 from .model import DISTANCE_FLOOR
@@ -155,7 +155,7 @@ def trace_shadows(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
     shadowed = [(i, slot) for i, slot in enumerate(slots) if slot >= 0]
     if tracer.empty or not shadowed:
         return visibility
-    threads = threads or os.cpu_count() or 1
+    threads = threads or cores()
     if tracer.native is not None:
         _trace_native(tracer, hits, inputs, shadowed, visibility, threads)
     else:
