@@ -38,7 +38,9 @@ typedef struct {
 #if PC_BLIND_SPOT
     real position_slack;  // 4u |p| at the block's largest |p|: D without the light's part
 #endif
-    int unused;
+#if !PC_WIDE && !PC_BLIND_SPOT
+    int unused;  // C has no empty struct
+#endif
 } WideBlock;
 
 #if PC_BLIND_SPOT
@@ -83,7 +85,9 @@ PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
 #if PC_BLIND_SPOT
     w.position_slack = R(4 * UNIT_ROUNDOFF) * largest_abs_sum(s.p);
 #endif
+#if !PC_WIDE && !PC_BLIND_SPOT
     w.unused = 0;
+#endif
     return w;
 }
 

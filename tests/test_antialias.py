@@ -290,16 +290,20 @@ def test_native_and_numpy_refine_the_same_pixels_of_narrow_images(width, height)
     first = render(edges_scene(width, height))
     beauty = first.layers.planes["beauty"]
     want = refine.discontinuities(first.hits, beauty, first.geometry)
+    packets = embree.packet_tracer()
+    assert packets is not None  # else both sides would be NumPy's
     for threads in (1, 2):
         np.testing.assert_array_equal(refine.discontinuities(
-            first.hits, beauty, first.geometry, embree.packet_tracer(), threads), want)
+            first.hits, beauty, first.geometry, packets, threads), want)
 
 
 def test_face_normals_are_the_same_in_c_and_numpy(edges):
     """Bit for bit, unit, the planar normal of float64 arithmetic, and (0, 0, 1) for a miss
     after the last triangle."""
     geometry = build_geometry(edges)
-    native = refine.face_normals(geometry, embree.packet_tracer())
+    packets = embree.packet_tracer()
+    assert packets is not None  # else both sides would be NumPy's
+    native = refine.face_normals(geometry, packets)
     numpy = refine.face_normals(geometry)
     np.testing.assert_array_equal(native.view(np.uint32), numpy.view(np.uint32))
     p = geometry.positions[geometry.faces].astype(np.float64)

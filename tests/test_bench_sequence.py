@@ -3,6 +3,8 @@ the figures are there. No timing is asserted."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from phongcast.bench.sequence import Plan, bumpy_sphere, run
 
@@ -27,5 +29,6 @@ def test_tiny_run_measures_every_path(tmp_path):
     assert not list(tmp_path.glob("*.exr"))
     for path in ("serial", "cluster_2_workers"):
         assert result[path]["frame_seconds"] > 0, path
-        assert result[path]["cpu_seconds_per_frame"] >= 0, path  # CPU ticks: 0 when tiny
+        cpu = result[path]["cpu_seconds_per_frame"]  # CPU ticks: 0 when tiny
+        assert isinstance(cpu, int | float) and math.isfinite(cpu) and cpu >= 0, (path, cpu)
     assert result["cluster_2_workers"]["task_seconds"] > 0

@@ -17,6 +17,7 @@ import pytest
 
 from conftest import PHONGCAST, gone_pid
 from phongcast import RenderOptions, load_scene, render
+from phongcast.cores import cores
 from phongcast.film import exr_channels
 from phongcast.frames import FramePattern, frame_complete, scene_digest
 from phongcast.readers import load_sequence
@@ -197,9 +198,10 @@ def _worker_settings() -> tuple[str | None, ...]:
 
 
 def test_workers_share_the_cores(client):
-    # each of the 2 workers renders on its half of this machine's cores (at least one), keeps
-    # up to 1 GiB that its frames free and runs no profiler: the one restarted after a kill too
-    share = str(max(1, (os.cpu_count() or 1) // 2))
+    # each of the 2 workers renders on its half of this process's cores (at least one), keeps
+    # up to 1 GiB that its frames free and runs no profiler (the nannies hold these settings
+    # for any worker they restart; this sees the workers alive when it runs)
+    share = str(max(1, cores() // 2))
     expected = (share, str(1 << 30), str(1 << 25), False)
     assert list(client.run(_worker_settings).values()) == [expected] * 2
 

@@ -2,15 +2,20 @@
 
 The pipeline, one module a stage, every import pointing down it:
 
+    cores       the threads every parallel stage takes (PHONGCAST_THREADS)
     model       the scene's types and their rules          (Scene, Camera, Light, Material, ...)
     readers/    scene files onto the model                 (TOML, glTF, mesh files)
     geometry    objects to one camera-relative float32 mesh
     camera      one ray per pixel centre
-    hits        Embree's BVH and the hit buffer; visibility, the shadow bits both shaders read
+    hits        Embree's BVH and the hit buffer (embree: the native packet tracer); visibility,
+                the shadow bits both shaders read
+    samples     antialiasing: sub-pixel samples; refine, the pixels adaptive sampling refines;
+                supersample and reconstruct, tiles of samples and the filters
     tables      lights and materials packed for the shaders
-    opencl      the OpenCL kernels of kernels/; reference, the NumPy float64 oracle
+    opencl      the OpenCL kernels of kernels/ (blind_spot: which lights need its float64
+                test); reference, the NumPy float64 oracle
     shadows     optional: occlusion rays (Embree) towards the lights, with reference's surface
-    layers      the shaded image; film, the EXR and PNG out
+    layers      the shaded image; film and png, the EXR and PNG out
     options     RenderOptions: how a scene is rendered; outputs, what is written where
     pipeline    render(), relight(), RenderResult.write(): all of it as plain calls
     sequence    [sequence]: frame_scene(scene, sequence, k); renderer, frames, cluster: the

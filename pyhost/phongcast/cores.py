@@ -1,13 +1,13 @@
 """How many threads a process renders on: every core, or the share PHONGCAST_THREADS gives it.
 
-A frame's stages run on threads: the tracing and shadow bands, PoCL's kernel threads,
-OpenEXR's and the PNG preview's encoders (Embree's BVH build keeps its own pool: told fewer
-threads, it spins; docs/cluster.md). One process alone renders on every core
-(os.cpu_count()). Where several processes share a machine's cores (the workers of a
-LocalCluster, or several `dask worker` processes on one host), PHONGCAST_THREADS gives each
-its share before it starts: two workers on two cores then run one thread each, rather than
-two each, four threads on two cores that preempt one another (docs/cluster.md). The count
-changes no pixel.
+A frame's stages run on threads: the tracing, sample and shadow bands, the refine test of
+adaptive sampling, PoCL's kernel threads, OpenEXR's and the PNG preview's encoders
+(Embree's BVH build keeps its own pool: told fewer threads, it spins; docs/cluster.md). One
+process alone renders on every core (os.cpu_count()). Where several processes share a
+machine's cores (the workers of a LocalCluster, or several `dask worker` processes on one
+host), PHONGCAST_THREADS gives each its share before it starts: two workers on two cores
+then run one thread each, rather than two each, four threads on two cores that preempt one
+another (docs/cluster.md). The count changes no pixel.
 """
 
 from __future__ import annotations

@@ -10,9 +10,10 @@ the very libembree4 that embreex ships (found in embreex's own package folder):
 - `PacketTracer.trace`: the camera rays made and traced by the shim `embree_packets.c`, built
   at install time (setup.py) as `_embree_packets*.so`, in coherent 16-ray packets;
   `PacketTracer.trace_samples`: the sub-pixel samples of a list of pixels (antialiasing),
-  their positions made in C as samples.py makes them; `PacketTracer.occluded`: shadow rays
-  from arrays, 16 at a time; `PacketTracer.trace_shadows`: shadow rays aimed by the shim
-  itself from the hit buffer at the lights (the rule of shadows.py), on every thread. The
+  their positions made in C as samples.py makes them; `PacketTracer.trace_shadows`: shadow
+  rays aimed by the shim itself from the hit buffer at the lights (the rule of shadows.py),
+  on every thread; `PacketTracer.occluded`: occlusion rays given as arrays, 16 at a time
+  (what the self-check compares with embreex, by the packet code shadow rays use). The
   same library holds refine.c (refine.py). The shim gets rtcIntersect16 and rtcOccluded16 as
   function pointers, so it neither links against libembree4 nor cares about its hashed file
   name.
@@ -208,10 +209,9 @@ class ShimShadowRule(ctypes.Structure):
 
 
 class ShimLight(ctypes.Structure):
-    """struct pc_light: one shadow-casting light, kind one of KINDS, its visibility bit `bit`
-    of word `word`."""
+    """struct pc_light: one shadow-casting light, kind its index in model.LIGHT_KINDS (the
+    order of the shim's PC_LIGHT_*), its visibility bit `bit` of word `word`."""
 
-    KINDS: ClassVar[tuple[str, ...]] = ("directional", "point", "spot")  # PC_LIGHT_*
     _fields_ = [("kind", ctypes.c_int), ("word", ctypes.c_uint), ("bit", ctypes.c_uint),
                 ("position", ctypes.c_float * 3), ("direction", ctypes.c_float * 3),
                 *((name, ctypes.c_float) for name in ("intensity", "inv_range", "cos_outer",
@@ -328,24 +328,22 @@ class PacketTracer:
             raise RuntimeError(f"the packet tracer traced {done} of {len(origins)} rays")
         return blocked
 
-    def trace_shadows(self, scene: NativeScene, normals: np.ndarray, hits: ShimShadowScene,
+    def trace_shadows(self, scene: NativeScene, shadow_scene: ShimShadowScene,
                       lights: ctypes.Array, rule: ShimShadowRule, bits: np.ndarray,
                       traced: np.ndarray, threads: int) -> None:
-        """The shim's shadow rays (pc_trace_shadows) of `lights` (ShimLight) at the hits
-        `hits` points to (its positions and faces are filled in here: the scene's own), into
-        the visibility planes `bits` and `traced` (C-contiguous uint32, words x pixels).
-        `normals`: the geometry's unit vertex normals, (V, 3) float32, C-contiguous. Each of
+        """The shim's shadow rays (pc_trace_shadows) of `lights` (ShimLight) at the hits and
+        geometry `shadow_scene` points to (the positions and faces `scene`'s own), into the
+        visibility planes `bits` and `traced` (C-contiguous uint32, words x pixels). Each of
         `threads` Python threads makes one call, as in `trace`."""
-        hits.positions, hits.faces = scene.vertices.ctypes.data, scene.indices.ctypes.data
-        hits.normals = normals.ctypes.data
 
         def work(counter: int) -> int:
             return self.shim.pc_trace_shadows(
-                self.embree.occluded16, scene.scene, ctypes.byref(hits), lights, len(lights),
-                ctypes.byref(rule), counter, BAND_ROWS, SHADOW_QUERY_FLAGS, bits.ctypes.data,
-                traced.ctypes.data)
+                self.embree.occluded16, scene.scene, ctypes.byref(shadow_scene), lights,
+                len(lights), ctypes.byref(rule), counter, BAND_ROWS, SHADOW_QUERY_FLAGS,
+                bits.ctypes.data, traced.ctypes.data)
 
-        if min(on_threads(work, min(threads, -(-hits.height // BAND_ROWS)))) < 0:
+        rows = shadow_scene.height
+        if min(on_threads(work, min(threads, -(-rows // BAND_ROWS)))) < 0:
             raise RuntimeError("the packet tracer refused the shadow rays' arguments")
 
     def offset_origins(self, rule: ShimShadowRule, p: np.ndarray, n: np.ndarray,

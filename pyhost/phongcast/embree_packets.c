@@ -170,7 +170,8 @@ static void store_hit(const float* pk, int k, long p, float* t, int* prim, float
     }
 }
 
-static int grab_rows(int* counter, int n) {
+/* The next n items (rows, pixels) of those the threads share through *counter. */
+static int grab(int* counter, int n) {
 #if defined(__x86_64__) || defined(__i386__)
     int r = n;
     __asm__ __volatile__("lock xaddl %0, %1" : "+r"(r), "+m"(*counter) : : "memory");
@@ -183,7 +184,7 @@ static int grab_rows(int* counter, int n) {
 /* The next band of rows [*band0, *band1) of the rows up to row1 that the threads share
  * through *next_row, band_rows at a time; 0 when none is left. */
 static int next_band(int* next_row, int band_rows, int row1, int* band0, int* band1) {
-    *band0 = grab_rows(next_row, band_rows);
+    *band0 = grab(next_row, band_rows);
     if (*band0 >= row1) return 0;
     *band1 = *band0 + band_rows < row1 ? *band0 + band_rows : row1;
     return 1;
@@ -450,7 +451,7 @@ long pc_trace_samples(pc_intersect16_fn intersect16, void* scene, const struct p
     packet_init(&packet, query_flags);
     pk = packet.pk;
     valid = packet.valid;
-    while ((p0 = grab_rows(next_pixel, chunk)) < count) {
+    while ((p0 = grab(next_pixel, chunk)) < count) {
         s1 = (long)(p0 + chunk < count ? p0 + chunk : count) * per;
         walk_start(&walk, pixels, width, k, seed, p0);
         for (s = (long)p0 * per; s < s1; s += 16) {
@@ -499,35 +500,44 @@ void pc_sample_rays(const struct pc_camera* cam, int width, int height, const lo
 
 typedef void (*pc_occluded16_fn)(const int* valid, void* scene, void* ray, void* args);
 
+/* Traces the packet's first `lanes` rays through rtcOccluded16, the other lanes copies of
+ * the first, masked off; lane_blocked then tells each one's answer. */
+static void occlude_lanes(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
+                          int lanes) {
+    int k, w;
+    for (k = 0; k < 16; k++) {
+        p->valid[k] = k < lanes ? -1 : 0;
+        if (k >= lanes)
+            for (w = 0; w <= W_TFAR; w++) p->pk[w * 16 + k] = p->pk[w * 16];
+    }
+    occluded16(p->valid, scene, p->pk, &p->args);
+}
+
 /* Occlusion of n rays given as arrays (origins and directions n x 3, row-major; tfar n; tnear
  * 0), 16 at a time through rtcOccluded16 with query_flags (incoherent rays: 0). Writes
  * blocked[i] = 1 where something lies between tnear and tfar, else 0. Returns n, or a
- * negative number on bad arguments. The caller's threads each make their own calls. */
+ * negative number on bad arguments. The caller's threads each make their own calls. What
+ * the start's self-check compares with embreex's occlusion query (the renders' shadow rays
+ * go through pc_trace_shadows, by the same occlude_lanes). */
 long pc_occluded(pc_occluded16_fn occluded16, void* scene, long n, const float* origins,
                  const float* directions, const float* tfar, unsigned int query_flags,
                  unsigned char* blocked) {
     struct pc_packet packet;
-    float* pk;
-    int* valid;
     long i0;
     int k, w;
 
     if (n < 0) return -1;
     packet_init(&packet, query_flags);
-    pk = packet.pk;
-    valid = packet.valid;
     for (i0 = 0; i0 < n; i0 += 16) {
         int lanes = n - i0 < 16 ? (int)(n - i0) : 16;
-        for (k = 0; k < 16; k++) {
-            long i = i0 + (k < lanes ? k : 0);
+        for (k = 0; k < lanes; k++) {
             for (w = 0; w < 3; w++) {
-                pk[(W_ORG_X + w) * 16 + k] = origins[3 * i + w];
-                pk[(W_DIR_X + w) * 16 + k] = directions[3 * i + w];
+                packet.pk[(W_ORG_X + w) * 16 + k] = origins[3 * (i0 + k) + w];
+                packet.pk[(W_DIR_X + w) * 16 + k] = directions[3 * (i0 + k) + w];
             }
-            pk[W_TFAR * 16 + k] = tfar[i];
-            valid[k] = k < lanes ? -1 : 0;
+            packet.pk[W_TFAR * 16 + k] = tfar[i0 + k];
         }
-        occluded16(valid, scene, pk, &packet.args);
+        occlude_lanes(occluded16, scene, &packet, lanes);
         for (k = 0; k < lanes; k++) blocked[i0 + k] = (unsigned char)lane_blocked(&packet, k);
     }
     return n;
@@ -742,9 +752,7 @@ static void aim(const struct pc_light* light, const struct pc_shadow_rule* rule,
                 const struct pc_chunk* c, struct pc_aimed* a) {
     const float lx = light->position[0], ly = light->position[1], lz = light->position[2];
     const float dx = light->direction[0], dy = light->direction[1], dz = light->direction[2];
-    union pc_bits inf;
     int j;
-    inf.u = 0x7F800000u;
     if (light->kind == PC_LIGHT_DIRECTIONAL) {
         for (j = 0; j < c->count; j++) {
             float n_dot_l = (c->n[0][j] * -dx + c->n[1][j] * -dy) + c->n[2][j] * -dz;
@@ -756,7 +764,7 @@ static void aim(const struct pc_light* light, const struct pc_shadow_rule* rule,
             a->l[0][j] = -dx;
             a->l[1][j] = -dy;
             a->l[2][j] = -dz;
-            a->tfar[j] = inf.f;
+            a->tfar[j] = infinity();
         }
         return;
     }
@@ -792,21 +800,15 @@ static void aim(const struct pc_light* light, const struct pc_shadow_rule* rule,
     }
 }
 
-/* Traces the packet's first `lanes` rays (the rest copies of the first, masked off) and
- * records them in the visibility of `light`: traced where a ray went, bits cleared where it
- * was blocked. */
+/* Traces the packet's first `lanes` rays and records them in the visibility of `light`:
+ * traced where a ray went, bits cleared where it was blocked. */
 static void fire(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
                  const long* pixels, int lanes, const struct pc_light* light, long image,
                  unsigned int* bits, unsigned int* traced) {
     unsigned int* word_bits = bits + (long)light->word * image;
     unsigned int* word_traced = traced + (long)light->word * image;
-    int k, w;
-    for (k = 0; k < 16; k++) {
-        p->valid[k] = k < lanes ? -1 : 0;
-        if (k >= lanes)
-            for (w = 0; w <= W_TFAR; w++) p->pk[w * 16 + k] = p->pk[w * 16];
-    }
-    occluded16(p->valid, scene, p->pk, &p->args);
+    int k;
+    occlude_lanes(occluded16, scene, p, lanes);
     for (k = 0; k < lanes; k++) {
         word_traced[pixels[k]] |= light->bit;
         if (lane_blocked(p, k)) word_bits[pixels[k]] &= ~light->bit;

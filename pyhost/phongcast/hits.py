@@ -65,10 +65,10 @@ class Tracer:
     """The scene's BVH, built once; `trace_primary` may then be called for any camera.
 
     Where embree.packet_tracer() is available, the BVH is Embree's over the geometry's own
-    buffers (embree.NativeScene), camera rays go through it in coherent packets and shadow
-    rays 16 at a time (`occluded`, and shadows.trace_shadows through `packets` and `native`);
-    embreex's scene is then built only if asked for
-    (`embree`). Elsewhere embreex's scene is built here and traces everything, as before."""
+    buffers (embree.NativeScene), camera rays go through it in coherent packets, and
+    shadows.trace_shadows aims and traces its rays in the shim through `packets` and
+    `native`; embreex's scene is then built only if asked for (`embree`). Elsewhere embreex's
+    scene is built here and traces everything (`occluded` its shadow rays), as before."""
 
     def __init__(self, geometry: SceneGeometry) -> None:
         self._geometry = geometry
@@ -95,7 +95,9 @@ class Tracer:
     def occluded(self, origins: np.ndarray, directions: np.ndarray, tfar: np.ndarray
                  ) -> np.ndarray:
         """(k,) bool: whether anything lies on each ray from origins (k, 3) along unit
-        directions (k, 3) up to tfar (k,). Not for an empty tracer."""
+        directions (k, 3) up to tfar (k,), natively 16 at a time where the shim is (shadows.py
+        asks it only without: the shim then aims its rays itself). Not for an empty
+        tracer."""
         if self.native is not None:
             return self.packets.occluded(self.native, origins, directions, tfar)
         return self.embree.run(origins, directions, dists=tfar, query="OCCLUDED") >= 0
@@ -174,8 +176,8 @@ def trace_pixel_samples(tracer: Tracer, frame: CameraFrame, pixels: np.ndarray, 
     """The k x k samples of each of `pixels` (flat indices), pixel-major, at the positions of
     samples.SamplePattern(k) keyed by `seed`, made and traced by the native packet tracer
     (tracer.native must be there; elsewhere `trace_samples` traces the positions): the same
-    rays bit for bit, in 16-ray packets, on all cores. A hit buffer of width len(pixels) k k
-    and height 1, as `trace_samples` gives."""
+    rays bit for bit, in 16-ray packets, on every thread cores() gives. A hit buffer of width
+    len(pixels) k k and height 1, as `trace_samples` gives."""
     pixels = np.ascontiguousarray(pixels, dtype=np.int64)
     n = len(pixels) * k * k
     hits = HitBuffer(n, 1, *(aligned_empty(n, dtype) for dtype in HitBuffer.ARRAYS.values()))

@@ -42,12 +42,12 @@ class RenderOptions:
     filter: str = "box"  # box | gaussian | blackman-harris: how samples become pixels
 
     def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise FieldError("RenderOptions", "backend",
-                             f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
-        if self.precision not in PRECISIONS:
-            raise FieldError("RenderOptions", "precision",
-                             f"must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        for name, choices in (("backend", BACKENDS), ("precision", PRECISIONS),
+                              ("sampling", SAMPLINGS), ("filter", FILTERS)):
+            value = getattr(self, name)
+            if value not in choices:
+                raise FieldError("RenderOptions", name,
+                                 f"must be one of {', '.join(choices)}, got {value!r}")
         if not (isinstance(self.memory_budget, int) and self.memory_budget > 0):
             raise FieldError("RenderOptions", "memory_budget",
                              f"must be a whole number of bytes above 0, got "
@@ -62,12 +62,6 @@ class RenderOptions:
             raise FieldError("RenderOptions", "samples",
                              f"must be a perfect square k*k from 1 to {MAX_SAMPLES} (1, 4, 9, "
                              f"16, ...), got {self.samples!r}")
-        if self.sampling not in SAMPLINGS:
-            raise FieldError("RenderOptions", "sampling",
-                             f"must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
-        if self.filter not in FILTERS:
-            raise FieldError("RenderOptions", "filter",
-                             f"must be one of {', '.join(FILTERS)}, got {self.filter!r}")
         # the beauty added, Layers.ALL's order, names checked
         object.__setattr__(self, "layers", Layers.select(self.layers))
 

@@ -34,7 +34,7 @@ import numpy as np
 from .cores import cores
 from .embree import ShimLight, ShimShadowRule, ShimShadowScene
 from .hits import BAND_ROWS, HitBuffer, Tracer
-from .model import DISTANCE_FLOOR
+from .model import DISTANCE_FLOOR, LIGHT_KINDS
 from .reference import dot, hit_surface, incident_light, normalize
 from .tables import (
     L_COS_OUTER,
@@ -123,7 +123,7 @@ def shim_lights(table: LightTable, shadowed: list[tuple[int, int]]) -> ctypes.Ar
         row = table.rows[i].astype(np.float32)
         word, bit = Visibility.word_bit(slot)
         position = row[L_POSITION:L_POSITION + 3]
-        light.kind, light.word, light.bit = ShimLight.KINDS.index(table.kinds[i]), word, bit
+        light.kind, light.word, light.bit = LIGHT_KINDS.index(table.kinds[i]), word, bit
         light.position[:], light.direction[:] = position, row[L_DIRECTION:L_DIRECTION + 3]
         light.intensity, light.inv_range = row[L_INTENSITY], row[L_INV_RANGE]
         light.cos_outer, light.inv_cone_width = row[L_COS_OUTER], row[L_INV_CONE_WIDTH]
@@ -169,11 +169,13 @@ def _trace_native(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,
     prim = np.ascontiguousarray(hits.prim, np.int32)  # kept alive while the shim reads them
     u, v = (np.ascontiguousarray(a, np.float32) for a in (hits.u, hits.v))
     normals = np.ascontiguousarray(inputs.geometry.normals, np.float32)
-    scene = ShimShadowScene(prim=prim.ctypes.data, u=u.ctypes.data, v=v.ctypes.data,
+    native = tracer.native  # the scene's positions and faces, as Embree holds them
+    scene = ShimShadowScene(positions=native.vertices.ctypes.data,
+                            normals=normals.ctypes.data, faces=native.indices.ctypes.data,
+                            prim=prim.ctypes.data, u=u.ctypes.data, v=v.ctypes.data,
                             width=hits.width, height=hits.height)
-    tracer.packets.trace_shadows(tracer.native, normals, scene,
-                                 shim_lights(inputs.lights, shadowed), shadow_rule(),
-                                 visibility.bits, visibility.traced, threads)
+    tracer.packets.trace_shadows(native, scene, shim_lights(inputs.lights, shadowed),
+                                 shadow_rule(), visibility.bits, visibility.traced, threads)
 
 
 def _trace_numpy(tracer: Tracer, hits: HitBuffer, inputs: ShadingInputs,

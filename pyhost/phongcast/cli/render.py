@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,10 +15,10 @@ from ..errors import FieldError, SceneError, printable
 from ..progress import Progress
 from ..stats import process_seconds
 from .console import print_line
+from .settings import no_cache, options_of, sequence_of
 
 if TYPE_CHECKING:
     from ..options import RenderOptions
-    from ..sequence import Sequence
 
 
 def _contradiction(args: argparse.Namespace) -> str | None:
@@ -43,34 +42,6 @@ def _contradiction(args: argparse.Namespace) -> str | None:
 
 def _relit_path(out: Path | None, lights_file: Path) -> Path | None:
     return None if out is None else out.with_name(f"{out.stem}-{lights_file.stem}{out.suffix}")
-
-
-def options_of(args: argparse.Namespace) -> RenderOptions:
-    from ..options import RenderOptions
-
-    return RenderOptions(width=args.width, height=args.height, backend=args.backend,
-                         precision=args.precision or "fast", device=args.device,
-                         memory_budget=args.memory_budget, layers=args.layers,
-                         transparent=args.transparent, depth_miss=args.depth_miss,
-                         shadows=True if args.shadows else None,
-                         # render's own: a sequence renders a pixel's centre
-                         samples=getattr(args, "samples", 1),
-                         sampling=getattr(args, "sampling", "adaptive"),
-                         filter=getattr(args, "filter", "box"))
-
-
-def sequence_of(scene_file: Path, scene) -> Sequence:
-    from ..readers import load_sequence
-
-    sequence = load_sequence(scene_file, scene)
-    if sequence is None:
-        raise SceneError(scene_file, "sequence", "is required: the scene has no [sequence]")
-    return sequence
-
-
-def no_cache(args: argparse.Namespace) -> None:
-    if args.no_cache:  # in the environment: a sequence's worker processes inherit it
-        os.environ["PHONGCAST_NO_CACHE"] = "1"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,39 +75,40 @@ def run(args: argparse.Namespace) -> int:
     # supersampled) and its write; each relight, write
     shadows = any(light.casts_shadows(scene.shadows) for light in scene.lights)
     stages = 8 + shadows + 2 * options.supersampled + 2 * len(relit)
-    how = {"compression": args.compression, "half": args.half}
+    exr_settings = {"compression": args.compression, "half": args.half}
     results = []
     try:
         with Progress(stages, "render", enabled=False if args.quiet else None,
                       delay=1.0) as bar:
             result = render(scene, options, on_stage=bar.step)
-            written = result.write(args.output, args.png, args.exposure, inputs=lights_files,
-                                   **how)
+            seconds = result.write(args.output, args.png, args.exposure, inputs=lights_files,
+                                   **exr_settings)
             bar.step("write")
-            results = [(result, args.output, args.png, written)]
+            results = [(result, args.output, args.png, seconds)]
             for new_lights, (_, exr, png) in zip(lights, relit, strict=True):
                 again = result.relight(new_lights)
                 bar.step("relight")
-                written = again.write(exr, png, args.exposure, inputs=lights_files, **how)
+                seconds = again.write(exr, png, args.exposure, inputs=lights_files,
+                                      **exr_settings)
                 bar.step("write")
-                results.append((again, exr, png, written))
+                results.append((again, exr, png, seconds))
     except KeyboardInterrupt as err:  # say which outputs were written in full before it
         earlier = tuple(p for _, exr, png, _ in results for p in (exr, png) if p is not None)
         err.outputs_written = earlier + getattr(err, "outputs_written", ())
         raise
     whole = {"wall": process_seconds()}  # the process so far: what the user waited for
-    for i, (done, exr, png, written) in enumerate(results):
+    for i, (done, exr, png, seconds) in enumerate(results):
         if args.stats:
-            extra = {**before, **written, **whole} if i == 0 else written
+            extra = {**before, **seconds, **whole} if i == 0 else seconds
             print_line(json.dumps(done.stats() | {k: v if v is None else round(v, 6)
-                                              for k, v in extra.items()} | how))
+                                                  for k, v in extra.items()} | exr_settings))
         else:
-            written = " and ".join(str(p) for p in (exr, png) if p is not None)
-            how = "" if done.traced else ", relit without tracing"
+            paths = " and ".join(str(p) for p in (exr, png) if p is not None)
+            note = "" if done.traced else ", relit without tracing"
             if not done.traced and done.sampling is not None and done.sampling.hits is None:
-                how = ", relit, its samples traced again (their hits exceeded the budget)"
-            print_line(printable(f"phongcast: wrote {written} ({done.scene.width}x"
-                            f"{done.scene.height}, {done.device}{how})"))
+                note = ", relit, its samples traced again (their hits exceeded the budget)"
+            print_line(printable(f"phongcast: wrote {paths} ({done.scene.width}x"
+                                 f"{done.scene.height}, {done.device}{note})"))
     return 0
 
 

@@ -7,7 +7,7 @@ import time
 
 from ..errors import FieldError, SceneError
 from ..progress import Progress
-from .render import no_cache, options_of, sequence_of
+from .settings import no_cache, options_of, sequence_of
 
 
 def run(args: argparse.Namespace) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import SceneError, printable
 from .console import print_line
@@ -35,16 +36,24 @@ def devices(args: argparse.Namespace) -> int:
 
 
 
-def figure(args: argparse.Namespace) -> int:
-    from ..figures import make_figures
-
+def _need_matplotlib(output: Path, what: str, otherwise: str = "") -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise SceneError(args.output, "", "figures need matplotlib: pip install "
-                                          "'phongcast[bench]'") from None
-    if args.output.exists() and not args.output.is_dir():
-        raise SceneError(args.output, "", "is a file, not a folder for the figures")
+        raise SceneError(output, "", f"{what} need matplotlib: pip install "
+                                     f"'phongcast[bench]'{otherwise}") from None
+
+
+def _folder(output: Path, what: str) -> None:
+    if output.exists() and not output.is_dir():
+        raise SceneError(output, "", f"is a file, not a folder for the {what}")
+
+
+def figure(args: argparse.Namespace) -> int:
+    from ..figures import make_figures
+
+    _need_matplotlib(args.output, "figures")
+    _folder(args.output, "figures")
     args.output.mkdir(parents=True, exist_ok=True)
     for path in make_figures(args.names, args.output):
         print(f"phongcast: wrote {path}")
@@ -52,16 +61,10 @@ def figure(args: argparse.Namespace) -> int:
 
 
 def bench(args: argparse.Namespace) -> int:
-    if args.output.exists() and not args.output.is_dir():
-        raise SceneError(args.output, "", "is a file, not a folder for the results")
+    _folder(args.output, "results")
     charts = not args.no_charts
     if charts:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            raise SceneError(args.output, "", "charts need matplotlib: pip install "
-                                              "'phongcast[bench]', or pass --no-charts") from None
+        _need_matplotlib(args.output, "charts", ", or pass --no-charts")
     from ..bench.run import main as bench_main
 
     return bench_main(args.output, args.quick, charts, args.quiet)
-

@@ -49,11 +49,12 @@ ALIGN = 64  # bytes: each array starts on a cache line, as buffers.py's arrays d
 ARRAYS = ("positions", "normals", "faces")  # TriangleMesh's, in this order per part
 
 Parts = list[tuple[TriangleMesh, Material | None]]
+NO_CACHE = "PHONGCAST_NO_CACHE"  # set (and not 0): no entry is read or written
 
 
 def cache_root() -> Path | None:
     """phongcast's cache folder, or None when caching is switched off."""
-    if os.environ.get("PHONGCAST_NO_CACHE", "").strip() not in ("", "0"):
+    if os.environ.get(NO_CACHE, "").strip() not in ("", "0"):
         return None
     if os.environ.get("PHONGCAST_CACHE_DIR"):
         return Path(os.environ["PHONGCAST_CACHE_DIR"])
