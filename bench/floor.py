@@ -5,10 +5,12 @@ The imports are timed as fresh interpreters, each doing what the one before did 
 more (the interpreter alone; importing NumPy; OpenEXR; pyopencl and PoCL's context), so that
 a part's cost is the difference of two medians (pyopencl and OpenEXR import NumPy
 themselves); the output as the one call that writes the EXR's bytes (numpy.tofile: no
-encoding at all). Rounds are taken turn about with warm `phongcast render --stats`
-processes of the torus scene. The floor, the last interpreter plus the write, is the least
-any render process of this design takes; it is printed beside the render's own trace + shade
-and its wall time, as multiples of trace + shade.
+encoding at all), and renaming such a file over an EXR that OpenEXR wrote, as a render that
+replaces its earlier output does (not in the floor: a render to a new name does not pay it).
+Rounds are taken turn about with warm `phongcast render --stats` processes of the torus
+scene. The floor, the last interpreter plus the write, is the least any render process of
+this design takes; it is printed beside the render's own trace + shade and its wall time, as
+multiples of trace + shade.
 
     .venv/bin/python -m phongcast.bench.floor [--size 1920x1080] [--rounds 5]
 """
@@ -45,14 +47,28 @@ def process_seconds(code: str) -> float:
     return time.perf_counter() - start
 
 
-def write_seconds(folder: Path, nbytes: int) -> float:
-    data = np.ones(nbytes // 4, np.float32)
-    path = folder / "bytes.bin"
+def write_seconds(folder: Path, width: int, height: int) -> tuple[float, float]:
+    """Writing the bytes of an EXR of every layer to a new file; then renaming such a file
+    over an earlier EXR that OpenEXR wrote, as a render's atomic write replaces its earlier
+    output of the same name (the kernel frees the old file's pages and blocks then)."""
+    import OpenEXR
+
+    data = np.ones(width * height * EXR_BYTES_A_PIXEL // 4, np.float32)
+    path, newer = folder / "bytes.bin", folder / "newer.bin"
     start = time.perf_counter()
     data.tofile(path)
-    seconds = time.perf_counter() - start
+    written = time.perf_counter() - start
+    plane = np.ones((height, width), np.float32)
+    channels = {f"c{i:02d}": plane for i in range(EXR_BYTES_A_PIXEL // 4)}
+    header = {"compression": OpenEXR.NO_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, channels) as earlier:
+        earlier.write(str(path))
+    data.tofile(newer)
+    start = time.perf_counter()
+    os.replace(newer, path)
+    replaced = time.perf_counter() - start
     path.unlink()
-    return seconds
+    return written, replaced
 
 
 def render_stats(scene: Path, folder: Path) -> dict:
@@ -69,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args(argv)
     width, height = (int(x) for x in args.size.split("x"))
-    seen: dict[str, list[float]] = {name: [] for name in [*STEPS, "write"]}
+    seen: dict[str, list[float]] = {name: [] for name in [*STEPS, "write", "replace"]}
     renders = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -78,7 +94,9 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(args.rounds):
             for name, code in STEPS.items():
                 seen[name].append(process_seconds(code))
-            seen["write"].append(write_seconds(folder, width * height * EXR_BYTES_A_PIXEL))
+            written, replaced = write_seconds(folder, width, height)
+            seen["write"].append(written)
+            seen["replace"].append(replaced)
             renders.append(render_stats(scene, folder))
     median = {name: statistics.median(values) for name, values in seen.items()}
     floor = median[list(STEPS)[-1]] + median["write"]
@@ -90,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {name:<24} {(median[name] - before) * 1000:7.1f} ms")
         before = median[name]
     print(f"  {'EXR bytes, no encoding':<24} {median['write'] * 1000:7.1f} ms")
+    print(f"  {'(over an earlier EXR:':<24} {median['replace'] * 1000:7.1f} ms more, "
+          "not in the floor)")
     for name, seconds in (("floor (their sum)", floor), ("render: trace + shade", work),
                           ("render: whole process", wall)):
         print(f"  {name:<24} {seconds * 1000:7.1f} ms = {seconds / work:4.1f}x trace + shade")
