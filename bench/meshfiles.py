@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from phongcast.shapes import wrapped_grid_faces
+
 
 def write_torus_obj(path: Path, rings: int = 240, sides: int = 146) -> int:
     """A torus (major radius 1, minor 0.35) with bumps, as OBJ text with an MTL, rings x sides
@@ -21,13 +23,8 @@ def write_torus_obj(path: Path, rings: int = 240, sides: int = 146) -> int:
     y = (1 + r * np.cos(v)) * np.sin(u)
     z = r * np.sin(v) + 0 * u
     vertices = np.stack([x, z, y], axis=-1).reshape(-1, 3)
-    i, j = np.meshgrid(np.arange(rings), np.arange(sides), indexing="ij")
-    a = i * sides + j
-    b = ((i + 1) % rings) * sides + j
-    c = ((i + 1) % rings) * sides + (j + 1) % sides
-    d = i * sides + (j + 1) % sides
-    faces = np.concatenate([np.stack([a, d, c], -1).reshape(-1, 3),
-                            np.stack([a, c, b], -1).reshape(-1, 3)]) + 1
+    # the other winding: the vertices above swap y and z, which mirrors the torus
+    faces = wrapped_grid_faces(rings, sides)[:, ::-1] + 1  # OBJ counts from 1
     mtl = path.with_suffix(".mtl")
     mtl.write_text("newmtl clay\nKd 0.8 0.7 0.6\nKs 0.3 0.3 0.3\nNs 32\n")
     lines = [f"mtllib {mtl.name}", "usemtl clay"]

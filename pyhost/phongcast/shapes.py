@@ -77,15 +77,21 @@ def torus(major_radius: float, minor_radius: float, sections: int = 64) -> Trian
     radial = np.stack([np.cos(a), np.zeros_like(a), -np.sin(a)], axis=-1)
     normals = radial * np.cos(b)[..., None] + np.array([0.0, 1.0, 0.0]) * np.sin(b)[..., None]
     positions = radial * major_radius + normals * minor_radius
-    ni, nj = a.shape
-    i, j = np.meshgrid(np.arange(ni), np.arange(nj), indexing="ij")
-    v00 = i * nj + j
-    v10 = ((i + 1) % ni) * nj + j
-    v11 = ((i + 1) % ni) * nj + (j + 1) % nj
-    v01 = i * nj + (j + 1) % nj
-    faces = np.concatenate([np.stack([v00, v10, v11], -1).reshape(-1, 3),
-                            np.stack([v00, v11, v01], -1).reshape(-1, 3)])
-    return TriangleMesh(positions.reshape(-1, 3), normals.reshape(-1, 3), faces.astype(np.int64))
+    return TriangleMesh(positions.reshape(-1, 3), normals.reshape(-1, 3),
+                        wrapped_grid_faces(*a.shape))
+
+
+def wrapped_grid_faces(rows: int, columns: int) -> np.ndarray:
+    """The triangles of a rows x columns grid of vertices (row-major) closed in both
+    directions, as a torus is: each quad (i, j), (i+1, j), (i+1, j+1), (i, j+1) cut in two,
+    (R C, 2) quads' first triangles, then their second ones."""
+    i, j = np.meshgrid(np.arange(rows), np.arange(columns), indexing="ij")
+    v00 = i * columns + j
+    v10 = ((i + 1) % rows) * columns + j
+    v11 = ((i + 1) % rows) * columns + (j + 1) % columns
+    v01 = i * columns + (j + 1) % columns
+    return np.concatenate([np.stack([v00, v10, v11], -1).reshape(-1, 3),
+                           np.stack([v00, v11, v01], -1).reshape(-1, 3)]).astype(np.int64)
 
 
 def shape_triangles(name: str, params: dict) -> int:
