@@ -271,3 +271,17 @@ def test_companion_files(tmp_path):
     (tmp_path / "bad.gltf").write_text("{not json")
     assert companion_files(tmp_path / "bad.gltf") == []
     assert companion_files(tmp_path / "missing.obj") == []
+
+
+def test_companion_files_follow_an_obj_that_changes(tmp_path):
+    """The OBJ's library line is read once per version of the file (its size and mtime are
+    the key): the OBJ rewritten names its new library, and a removed OBJ names nothing."""
+    from phongcast.readers.meshes import companion_files
+
+    obj = tmp_path / "m.obj"
+    for library in ("a.mtl", "second.mtl", "a.mtl"):
+        (tmp_path / library).write_text("newmtl m\n")
+        obj.write_text(f"mtllib {library}\n" + TRIANGLE)
+        assert [p.name for p in companion_files(obj)] == [library]
+    obj.unlink()
+    assert companion_files(obj) == []

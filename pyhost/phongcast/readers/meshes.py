@@ -8,9 +8,11 @@ material library) are GeometryWarnings.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import math
+import os
 import re
 import warnings
 from collections.abc import Callable
@@ -207,6 +209,24 @@ _MTL_MAP = re.compile(rb"^[ \t]*(?:map_\w+|bump|disp|decal|refl)[ \t]+([^\r\n]+)
                       re.M | re.I)
 
 
+def _obj_library_of(mesh: Path) -> str | None:
+    """The OBJ's mtllib line, read once per version of the file: a render checks its outputs
+    against its inputs before it traces and again as it writes, and reading a 70k-triangle
+    OBJ to find that line took 11 ms each time (cProfile of RenderResult.write)."""
+    try:
+        info = os.stat(mesh)
+    except OSError:  # as an unreadable file: it names nothing
+        return None
+    return _obj_library_cached(os.path.realpath(mesh), info.st_ino, info.st_size,
+                               info.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=64)
+def _obj_library_cached(path: str, inode: int, size: int, mtime_ns: int) -> str | None:
+    # the file's identity and version are the key; its bytes are read only on a miss
+    return obj_library(read_input(Path(path), "mesh file").decode("utf-8"))
+
+
 def companion_files(mesh: Path) -> list[Path]:
     """The files a mesh file names, which a render must not overwrite: the OBJ's material
     library (each word of its line too) and the texture maps it names, a glTF's external
@@ -215,7 +235,7 @@ def companion_files(mesh: Path) -> list[Path]:
     suffix = mesh.suffix.lower()
     try:
         if suffix == ".obj":
-            name = obj_library(read_input(mesh, "mesh file").decode("utf-8"))
+            name = _obj_library_of(mesh)
             if name is None:
                 return []
             libraries = [resolve(mesh.parent, n, percent_encoded=False)
