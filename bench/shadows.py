@@ -12,7 +12,14 @@ time per light over the primary trace time; `per_ray_vs_trace` the shadow time p
 the primary trace time per pixel (the issue's measure: a ray towards a light costs no more
 than a primary ray); `marginal_vs_trace` the cost of one light more (the slope from the
 previous light count) over the primary trace, which leaves out what a render with shadows pays
-once whatever its lights (each hit's surface rebuilt, its two offset origins). `trace_cores`
+once whatever its lights (each hit's surface rebuilt, its two offset origins).
+`per_ray_vs_needed_trace`: the shadow time over the primary trace of just the pixels that
+needed the rays, light by light (the issue's "the primary trace per light for the pixels that
+need them"): for each light its pixels' camera rays traced again alone, in the same 4 x 4
+packets with the other lanes masked off (embree.PacketTracer.trace's mask), timed as the
+rest; the sum over the lights is as many primary rays as there are shadow rays, so this is
+also per ray against a primary ray of those pixels (the frame's trace has misses, about 15%
+of the pixels and cheap, and pixels no light needed; this has neither). `trace_cores`
 and `shadows_cores`: the CPU time of the process over the wall time of the same calls, the
 cores each pass kept busy (about 1 with --cpu, up to 2 on two cores). `shade_s` and
 `shade_shadows_s` time the OpenCL fast kernel (every layer) on the same hits without shadows
@@ -41,11 +48,12 @@ import trimesh
 from phongcast import Camera, Material, Mesh, Scene, SceneObject
 from phongcast.camera import CameraFrame
 from phongcast.geometry import build_geometry
-from phongcast.hits import Tracer, trace_primary
+from phongcast.hits import HitBuffer, Tracer, trace_primary
 from phongcast.layers import Layers
 from phongcast.pipeline import opencl_shader, shadow_slots_of
 from phongcast.shadows import trace_shadows
 from phongcast.tables import shading_inputs
+from phongcast.visibility import Visibility
 
 from .run import median_seconds
 from .workloads import mixed_lights
@@ -96,6 +104,25 @@ def clocks(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     return statistics.median(wall), statistics.median(cpu)
 
 
+def needed_trace(tracer: Tracer, frame: CameraFrame, visibility: Visibility, threads: int,
+                 repeats: int, cpu: bool) -> float | None:
+    """The primary trace of the pixels each shadow-casting light traced rays at, light by
+    light, summed: seconds (CPU with `cpu`, else wall), the medians of `clocks`. None without
+    the native packet tracer (embreex's loop has no such mask)."""
+    if tracer.native is None:
+        return None
+    scratch = HitBuffer.empty(frame.width, frame.height)
+    out = (scratch.t, scratch.prim, scratch.u, scratch.v)
+    total = 0.0
+    for slot in (s for s in visibility.slots if s >= 0):
+        word, bit = Visibility.word_bit(slot)
+        mask = (np.ascontiguousarray(visibility.traced[word]), int(bit))
+        wall, cpu_s = clocks(partial(tracer.packets.trace, tracer.native, frame, out, threads,
+                                     mask), repeats)
+        total += cpu_s if cpu else wall
+    return total
+
+
 def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
     """cpu: both traces on one thread, timed in CPU seconds (clocks)."""
     threads = 1 if cpu else os.cpu_count() or 1
@@ -124,6 +151,7 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
             marginal = None if previous is None else \
                 (seconds - previous[1]) / (count - previous[0]) / traced
             previous = (count, seconds)
+            needed = needed_trace(tracer, frame, visibility, threads, plan.repeats, cpu)
             shader = opencl_shader(None, "fast")
             out = Layers.touched(hits.width, hits.height)
             plain = median_seconds(partial(shader.shade, hits, inputs, out), plan.repeats)
@@ -138,7 +166,9 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
                 "rays_per_pixel": rays / hits.pixels,
                 "per_light_vs_trace": seconds / count / traced,
                 "per_ray_vs_trace": (seconds / rays) / (traced / hits.pixels) if rays else None,
-                "marginal_vs_trace": marginal, "trace_cores": trace_cpu / trace_wall,
+                "marginal_vs_trace": marginal, "needed_trace_s": needed,
+                "per_ray_vs_needed_trace": seconds / needed if rays and needed else None,
+                "trace_cores": trace_cpu / trace_wall,
                 "shadows_cores": cpu_s / wall, "shade_s": plain, "shade_shadows_s": shaded})
     return rows
 
@@ -146,14 +176,17 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
 def table(rows: list[dict]) -> str:
     lines = [f"{'triangles':>10} {'lights':>6} {'trace s':>8} {'shadows s':>9} "
              f"{'px traced':>9} {'rays/px':>7} {'/light vs trace':>15} {'/ray vs trace':>13} "
-             f"{'+1 light':>8} {'cores':>9} {'shade ms':>8} {'+shadows':>8}"]
+             f"{'+1 light':>8} {'needed s':>8} {'vs needed':>9} {'cores':>9} {'shade ms':>8} "
+             f"{'+shadows':>8}"]
     for r in rows:
         per_ray = f"{r['per_ray_vs_trace']:.2f}" if r["per_ray_vs_trace"] else "-"
         marginal = f"{r['marginal_vs_trace']:.2f}" if r["marginal_vs_trace"] else "-"
+        needed = f"{r['needed_trace_s']:.3f}" if r["needed_trace_s"] else "-"
+        vs_needed = f"{r['per_ray_vs_needed_trace']:.2f}" if r["per_ray_vs_needed_trace"] else "-"
         lines.append(f"{r['triangles']:>10} {r['lights']:>6} {r['trace_s']:>8.3f} "
                      f"{r['shadows_s']:>9.3f} {r['pixels_traced']:>9.1%} "
                      f"{r['rays_per_pixel']:>7.2f} {r['per_light_vs_trace']:>15.2f} "
-                     f"{per_ray:>13} {marginal:>8} "
+                     f"{per_ray:>13} {marginal:>8} {needed:>8} {vs_needed:>9} "
                      f"{r['trace_cores']:>4.2f}/{r['shadows_cores']:<4.2f} "
                      f"{r['shade_s'] * 1e3:>8.1f} "
                      f"{r['shade_shadows_s'] * 1e3:>8.1f}")

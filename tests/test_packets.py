@@ -163,6 +163,29 @@ def test_one_thread_and_two_trace_the_same_hits(scene_file):
         assert np.array_equal(getattr(a, name), getattr(b, name))
 
 
+def test_a_masked_trace_traces_just_the_masked_pixels(scene_file):
+    """The primary rays of the pixels whose mask word has one of the bits (bench/shadows.py's
+    primary trace of a light's shadowed pixels): those pixels' hits are the whole trace's
+    (which test_native_hits_equal_embreex_hits holds to embreex's), the others untouched,
+    whole packets of them among them (the top left quarter has no bit)."""
+    geometry, frame = scene_geometry(scene_file, MIXED)
+    tracer = Tracer(geometry)
+    whole = trace_primary(tracer, frame, threads=1)
+    rows, columns = np.divmod(np.arange(frame.width * frame.height), frame.width)
+    words = np.where((rows + columns) % 3 == 0, 4, 1).astype(np.uint32)
+    words[(rows < frame.height // 2) & (columns < frame.width // 2)] = 8
+    masked = hits.HitBuffer.empty(frame.width, frame.height)
+    masked.prim[:] = -7  # not what a trace writes
+    out = (masked.t, masked.prim, masked.u, masked.v)
+    tracer.packets.trace(tracer.native, frame, out, 2, mask=(words, 4 | 2))
+    chosen = words == 4
+    assert 0.2 < chosen.mean() < 0.4
+    for name in ("t", "prim", "u", "v"):
+        a, b = getattr(masked, name), getattr(whole, name)
+        assert np.array_equal(a[chosen].view(np.uint32), b[chosen].view(np.uint32))
+    assert np.all(masked.prim[~chosen] == -7) and np.all(np.isinf(masked.t[~chosen]))
+
+
 def test_native_occlusion_equals_embreex_and_builds_no_embreex_scene(scene_file):
     """Rays between random pairs of points in the scene's box (through the torus, the box,
     the floor, or nothing), some ending short of the first thing on their way."""

@@ -44,7 +44,7 @@ from .buffers import aligned_empty
 from .camera import CameraFrame
 
 SHIM_NAME = "_embree_packets"
-ABI_VERSION = 5  # PC_ABI_VERSION of embree_packets.c
+ABI_VERSION = 6  # PC_ABI_VERSION of embree_packets.c
 PACKET_WORDS = 32  # PC_WORDS of embree_packets.c: 32-bit words a lane in its packet buffer
 ENVIRONMENT = "PHONGCAST_PACKETS"  # "0": embreex's loop, no native code loaded
 
@@ -232,7 +232,7 @@ def load_shim(path: Path) -> ctypes.CDLL:
     shim.pc_abi_version.restype = shim.pc_packet_words.restype = i
     shim.pc_trace_primary.restype = ctypes.c_long
     shim.pc_trace_primary.argtypes = [p, p, ctypes.POINTER(ShimCamera), i, i, p, i, i, i, i,
-                                      ctypes.c_uint, p, p, p, p, p]
+                                      ctypes.c_uint, p, p, ctypes.c_uint, p, p, p, p]
     shim.pc_occluded.restype = ctypes.c_long
     shim.pc_occluded.argtypes = [p, p, ctypes.c_long, p, p, p, ctypes.c_uint, p]
     shim.pc_directions.restype = None
@@ -271,25 +271,31 @@ class PacketTracer:
         return NativeScene(self.embree, positions, faces)
 
     def trace(self, scene: NativeScene, frame: CameraFrame,
-              out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], threads: int
-              ) -> None:
+              out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], threads: int,
+              mask: tuple[np.ndarray, int] | None = None) -> None:
         """Writes t (+inf on a miss), prim (-1), u, v (0) of every pixel of `frame` into
         `out` (four C-contiguous arrays of width*height, row-major). Each of `threads`
         Python threads makes one call into the shim (ctypes releases the GIL), which takes
-        bands of BAND_ROWS rows from a counter they share until the image is done."""
+        bands of BAND_ROWS rows from a counter they share until the image is done.
+
+        mask (words, bits): only the pixels whose uint32 word (C-contiguous, one a pixel) has
+        one of `bits` set, in the same packets, the others' items left as they were (what
+        bench/shadows.py times the primary rays of a light's shadowed pixels with)."""
         width, height = frame.width, frame.height
         camera = ShimCamera.of(frame)
         pointers = tuple(a.ctypes.data for a in out)
+        words, bits = (None, 0) if mask is None else (mask[0].ctypes.data, mask[1])
 
         def work(counter: int) -> int:
             scratch = np.empty(4 * width, np.float32)  # the column terms, one per thread
             return self.shim.pc_trace_primary(
                 self.embree.intersect16, scene.scene, ctypes.byref(camera), width, height,
                 counter, height, BAND_ROWS, *TILE, RTC_RAY_QUERY_FLAG_COHERENT,
-                scratch.ctypes.data, *pointers)
+                scratch.ctypes.data, words, bits, *pointers)
 
         traced = on_threads(work, min(threads, -(-height // BAND_ROWS)))
-        _check_traced(traced, width * height)
+        _check_traced(traced, width * height if mask is None
+                      else int(np.count_nonzero(mask[0] & np.uint32(bits))))
 
     def trace_samples(self, scene: NativeScene, frame: CameraFrame, pixels: np.ndarray, k: int,
                       seed: int, out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],

@@ -20,7 +20,7 @@
  * phongcast.samples.SamplePattern, which the shim computes by the same hash, bit for bit.
  */
 
-#define PC_ABI_VERSION 5
+#define PC_ABI_VERSION 6
 
 typedef unsigned long pc_size_t;
 
@@ -232,12 +232,17 @@ static int lane_blocked(const struct pc_packet* p, int k) {
  * whole image, row-major. The rows come in bands of band_rows from *next_row on, which the
  * threads calling this at once share (taken atomically), up to row1. query_flags is
  * RTCIntersectArguments.flags (RTC_RAY_QUERY_FLAG_COHERENT is 1 << 16). scratch holds
- * 4 * width floats, one array per thread. Returns the number of rays traced, or a negative
- * number on bad arguments. */
+ * 4 * width floats, one array per thread. With a mask (width x height words), only the
+ * pixels whose word has a bit of mask_bits set are traced, the others' lanes masked off in
+ * the same packets (a packet with none is not traced) and their items left as they were:
+ * the primary trace of just those pixels, by the same packets, which bench/shadows.py sets
+ * against the shadow rays of the same pixels. Returns the number of rays traced, or a
+ * negative number on bad arguments. */
 long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct pc_camera* cam,
                       int width, int height, int* next_row, int row1, int band_rows,
                       int tile_w, int tile_h, unsigned int query_flags, float* scratch,
-                      float* t, int* prim, float* u, float* v) {
+                      const unsigned int* mask, unsigned int mask_bits, float* t, int* prim,
+                      float* u, float* v) {
     struct pc_packet packet;
     float* pk;
     int* valid;
@@ -275,7 +280,8 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                         float inv = 1.0f / __builtin_sqrtf(xc[0] + yr[0]);
                         lane_ray(pk, k, (xc[1] + yr[1]) * inv, (xc[2] + yr[2]) * inv,
                                  (xc[3] + yr[3]) * inv);
-                        if (row_ok && tx + c < width) {
+                        if (row_ok && tx + c < width &&
+                            (!mask || mask[(long)(ty + r) * width + tx + c] & mask_bits)) {
                             valid[k] = -1;
                             lanes++;
                         } else {
@@ -283,6 +289,7 @@ long pc_trace_primary(pc_intersect16_fn intersect16, void* scene, const struct p
                         }
                     }
                 }
+                if (!lanes) continue;
                 intersect16(valid, scene, pk, &packet.args);
                 traced += lanes;
                 k = 0;
