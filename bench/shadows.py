@@ -1,6 +1,7 @@
 """The cost of shadows against the number of lights, beside the primary trace of the same run.
 
     .venv/bin/python -m phongcast.bench.shadows [--quick] [--cpu] [-o DIR]
+    .venv/bin/python -m phongcast.bench.shadows --classes [--quick]
 
 A bumpy sphere (a displaced icosphere: 81,920 triangles, about the Stanford bunny's 69,451, and
 1,310,720, the 1M-triangle mesh) above a floor, under 1, 4 and 16 lights of mixed kinds
@@ -26,7 +27,9 @@ cores each pass kept busy (about 1 with --cpu, up to 2 on two cores). `shade_s` 
 and with the visibility (SHADOWS=1), in wall time on PoCL's threads. --quick: a small image
 and meshes of 5,120 and 327,680 triangles, a few seconds. --cpu: both traces on one thread, in
 CPU seconds of the process, steadier than wall time on a machine shared with other work.
-Writes DIR/shadows.json (the rows printed) when -o is given.
+Writes DIR/shadows.json (the rows printed) when -o is given. --classes instead splits one
+light's rays by the pixels they leave (the sphere or the floor, blocked or open) and prints each
+class's shadow time per ray beside its pixels' primary trace per pixel (`classes`).
 """
 
 from __future__ import annotations
@@ -173,6 +176,45 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
     return rows
 
 
+def classes(plan: ShadowPlan) -> list[dict]:
+    """Where one light's rays cost what (--classes): the hit pixels split by what they hit (the
+    sphere or the floor) and by whether their shadow ray was blocked; per class, the shadow
+    rays of just those pixels (trace_shadows on the hit buffer with the other pixels made
+    misses: the surfaces of those pixels rebuilt, their rays 16 to a packet among
+    themselves) and their primary rays (the masked trace), on one thread in CPU seconds."""
+    rows = []
+    for subdivisions in plan.subdivisions:
+        mesh = bumpy_sphere(subdivisions)
+        scene = shadow_scene(mesh, 1, plan.size)
+        geometry = build_geometry(scene)
+        tracer = Tracer(geometry)
+        frame = CameraFrame.from_camera(scene.camera, *plan.size)
+        hits = trace_primary(tracer, frame)
+        inputs = shading_inputs(scene, geometry)
+        slots = shadow_slots_of(scene, inputs)
+        visibility = trace_shadows(tracer, hits, inputs, slots)
+        traced = (visibility.traced[0] & 1) != 0
+        open_ = traced & ((visibility.bits[0] & 1) != 0)
+        sphere = (hits.prim >= 0) & (hits.prim < len(mesh.faces))  # the mesh comes first
+        floor = hits.prim >= len(mesh.faces)
+        for name, where in (("sphere, blocked", sphere & traced & ~open_),
+                            ("sphere, open", sphere & open_),
+                            ("floor, blocked", floor & traced & ~open_),
+                            ("floor, open", floor & open_)):
+            alone = HitBuffer(hits.width, hits.height, hits.t,
+                              np.where(where, hits.prim, -1).astype(np.int32), hits.u, hits.v)
+            _, shadow_s = clocks(partial(trace_shadows, tracer, alone, inputs, slots, 1),
+                                 plan.repeats)
+            mask = where.astype(np.uint32)[None]
+            primary_s = needed_trace(tracer, frame, Visibility(slots, mask, mask), 1,
+                                     plan.repeats, True)
+            count = int(np.count_nonzero(where))
+            rows.append({"triangles": geometry.triangle_count, "class": name, "rays": count,
+                         "shadow_ns_per_ray": shadow_s / count * 1e9,
+                         "primary_ns_per_pixel": primary_s / count * 1e9})
+    return rows
+
+
 def table(rows: list[dict]) -> str:
     lines = [f"{'triangles':>10} {'lights':>6} {'trace s':>8} {'shadows s':>9} "
              f"{'px traced':>9} {'rays/px':>7} {'/light vs trace':>15} {'/ray vs trace':>13} "
@@ -193,6 +235,14 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def class_table(rows: list[dict]) -> str:
+    lines = [f"{'triangles':>10} {'pixels':<16} {'rays':>7} {'shadow ns/ray':>13} "
+             f"{'primary ns/px':>13}"]
+    lines += [f"{r['triangles']:>10} {r['class']:<16} {r['rays']:>7} "
+              f"{r['shadow_ns_per_ray']:>13.1f} {r['primary_ns_per_pixel']:>13.1f}" for r in rows]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m phongcast.bench.shadows",
                                      description=__doc__.split("\n\n")[0])
@@ -201,8 +251,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="write DIR/shadows.json")
     parser.add_argument("--cpu", action="store_true",
                         help="one thread, CPU seconds: steadier on a shared machine")
+    parser.add_argument("--classes", action="store_true",
+                        help="instead: one light's rays and primary rays by the pixels' class "
+                             "(sphere or floor, blocked or open), one thread, CPU time")
     args = parser.parse_args(argv)
     plan = QUICK if args.quick else FULL
+    if args.classes:
+        print(class_table(classes(plan)))
+        return 0
     rows = measure(plan, args.cpu)
     print(table(rows))
     if args.output is not None:
