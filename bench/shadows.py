@@ -201,17 +201,21 @@ def classes(plan: ShadowPlan) -> list[dict]:
                             ("sphere, open", sphere & open_),
                             ("floor, blocked", floor & traced & ~open_),
                             ("floor, open", floor & open_)):
-            alone = HitBuffer(hits.width, hits.height, hits.t,
-                              np.where(where, hits.prim, -1).astype(np.int32), hits.u, hits.v)
-            _, shadow_s = clocks(partial(trace_shadows, tracer, alone, inputs, slots, 1),
-                                 plan.repeats)
-            mask = where.astype(np.uint32)[None]
-            primary_s = needed_trace(tracer, frame, Visibility(slots, mask, mask), 1,
-                                     plan.repeats, True)
             count = int(np.count_nonzero(where))
-            rows.append({"triangles": geometry.triangle_count, "class": name, "rays": count,
-                         "shadow_ns_per_ray": shadow_s / count * 1e9,
-                         "primary_ns_per_pixel": primary_s / count * 1e9})
+            row = {"triangles": geometry.triangle_count, "class": name, "rays": count,
+                   "shadow_ns_per_ray": None, "primary_ns_per_pixel": None}
+            if count:
+                alone = HitBuffer(hits.width, hits.height, hits.t,
+                                  np.where(where, hits.prim, -1).astype(np.int32), hits.u,
+                                  hits.v)
+                _, shadow_s = clocks(partial(trace_shadows, tracer, alone, inputs, slots, 1),
+                                     plan.repeats)
+                mask = where.astype(np.uint32)[None]
+                primary_s = needed_trace(tracer, frame, Visibility(slots, mask, mask), 1,
+                                         plan.repeats, True)
+                row["shadow_ns_per_ray"] = shadow_s / count * 1e9
+                row["primary_ns_per_pixel"] = primary_s / count * 1e9
+            rows.append(row)
     return rows
 
 
@@ -238,8 +242,12 @@ def table(rows: list[dict]) -> str:
 def class_table(rows: list[dict]) -> str:
     lines = [f"{'triangles':>10} {'pixels':<16} {'rays':>7} {'shadow ns/ray':>13} "
              f"{'primary ns/px':>13}"]
+    def ns(x: float | None) -> str:
+        return "-" if x is None else f"{x:.1f}"
+
     lines += [f"{r['triangles']:>10} {r['class']:<16} {r['rays']:>7} "
-              f"{r['shadow_ns_per_ray']:>13.1f} {r['primary_ns_per_pixel']:>13.1f}" for r in rows]
+              f"{ns(r['shadow_ns_per_ray']):>13} {ns(r['primary_ns_per_pixel']):>13}"
+              for r in rows]
     return "\n".join(lines)
 
 

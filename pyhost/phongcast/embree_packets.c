@@ -600,7 +600,9 @@ struct pc_light {
 };
 
 /* The geometry (float32 positions and unit vertex normals V x 3, int32 faces F x 3) and the
- * hit buffer (prim, u, v of width x height pixels, row-major). */
+ * hit buffer (prim, u, v of width x height pixels, row-major). The positions are Embree's
+ * buffer (phongcast.embree.NativeScene), padded past the last vertex: gather_chunk reads a
+ * vertex's x, y, z 16 bytes at a time. */
 struct pc_shadow_scene {
     const float* positions;
     const float* normals;
@@ -665,6 +667,24 @@ void pc_offset_origins(const struct pc_shadow_rule* rule, long n, const float* p
         }
 }
 
+/* A point or vector as 4 floats, x, y, z and one unused: + - * on it are the float
+ * operations on each coordinate, done at once (the same roundings as coordinate by coordinate;
+ * FMA stays off). With it trace_shadows took 5% less for one light (27.9 against 29.5 ms
+ * on one thread, 81,922 triangles; 59.6 against 62.2 on 1.3M: docs/lighting.md's notes). */
+typedef float pc_v4 __attribute__((vector_size(16)));
+
+static pc_v4 splat(float x) { return (pc_v4){x, x, x, x}; }
+
+/* x, y, z at p and the float after it (a padded buffer's) */
+static pc_v4 load4(const float* p) {
+    pc_v4 r;
+    __builtin_memcpy(&r, p, sizeof r);
+    return r;
+}
+
+/* x, y, z at p, 0 after them */
+static pc_v4 load3(const float* p) { return (pc_v4){p[0], p[1], p[2], 0.0f}; }
+
 /* The hit pixels of rows [row0, row1) and columns [col0, col1), tile by tile, with what
  * their triangles give before any division: the position from the barycentrics, the
  * unnormalized geometric normal e1 x e2, the triangle's span, the blended vertex normals
@@ -678,33 +698,34 @@ static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, in
                 long pixel = (long)r * s->width + x;
                 int prim = s->prim[pixel];
                 const int* f;
-                const float *p0, *p1, *p2, *n0, *n1, *n2;
-                float u, v, w, e1[3], e2[3], span = 0.0f;
+                pc_v4 p0, p1, p2, u, v, w, e1, e2, p, n, ng;
+                float span = 0.0f;
                 if (prim < 0) continue;
                 f = s->faces + 3L * prim;
-                p0 = s->positions + 3L * f[0];
-                p1 = s->positions + 3L * f[1];
-                p2 = s->positions + 3L * f[2];
-                n0 = s->normals + 3L * f[0];
-                n1 = s->normals + 3L * f[1];
-                n2 = s->normals + 3L * f[2];
-                u = s->u[pixel];
-                v = s->v[pixel];
-                w = (1.0f - u) - v;
+                p0 = load4(s->positions + 3L * f[0]);
+                p1 = load4(s->positions + 3L * f[1]);
+                p2 = load4(s->positions + 3L * f[2]);
+                u = splat(s->u[pixel]);
+                v = splat(s->v[pixel]);
+                w = (splat(1.0f) - u) - v;
+                e1 = p1 - p0;
+                e2 = p2 - p0;
+                p = (w * p0 + u * p1) + v * p2;
+                n = (w * load3(s->normals + 3L * f[0]) + u * load3(s->normals + 3L * f[1])) +
+                    v * load3(s->normals + 3L * f[2]);
+                /* np.cross's order: y z - z y, z x - x z, x y - y x */
+                ng = __builtin_shufflevector(e1, e1, 1, 2, 0, 3) *
+                         __builtin_shufflevector(e2, e2, 2, 0, 1, 3) -
+                     __builtin_shufflevector(e1, e1, 2, 0, 1, 3) *
+                         __builtin_shufflevector(e2, e2, 1, 2, 0, 3);
                 for (i = 0; i < 3; i++) {
-                    float a, b;
-                    e1[i] = p1[i] - p0[i];
-                    e2[i] = p2[i] - p0[i];
-                    a = __builtin_fabsf(e1[i]);
-                    b = __builtin_fabsf(e2[i]);
+                    float a = __builtin_fabsf(e1[i]), b = __builtin_fabsf(e2[i]);
                     a = a > b ? a : b;
                     span = span > a ? span : a;
-                    c->p[i][j] = (w * p0[i] + u * p1[i]) + v * p2[i];
-                    c->n[i][j] = (w * n0[i] + u * n1[i]) + v * n2[i];
+                    c->p[i][j] = p[i];
+                    c->n[i][j] = n[i];
+                    c->ng[i][j] = ng[i];
                 }
-                c->ng[0][j] = e1[1] * e2[2] - e1[2] * e2[1]; /* np.cross's order */
-                c->ng[1][j] = e1[2] * e2[0] - e1[0] * e2[2];
-                c->ng[2][j] = e1[0] * e2[1] - e1[1] * e2[0];
                 c->span[j] = span;
                 c->pixel[j++] = pixel;
             }
