@@ -10,15 +10,15 @@
 //    float32 resolves) or D > GRAZING_SLOPE h > -2D (a light at or near the surface's plane:
 //    exactly in it, n.l = 0 and the image is black, not float32's noise; below -2D the true
 //    h is negative as well, and the lane unlit in both); the slopes are the shares of the
-//    fast bound left to the light's geometry (accuracy.py). D is taken at the block's
-//    largest |p| (one bound a block and light), so that the test is three comparisons a
-//    lane on the d and n.l the shading computes anyway. Those lanes get n.l from float64 n
-//    and l too (on a tilted plane float32's rounding of n and l is not small against n.l
-//    there). A light for which no hit point can pass the test, decided on the mesh when
-//    the program is built (blind_spot.py, PC_BLIND_SPOT_ROW), has no test compiled in;
+//    fast bound left to the light's geometry (accuracy.py). Those lanes get n.l from float64
+//    n and l too (on a tilted plane float32's rounding of n and l is not small against n.l
+//    there). The test runs only in a block where some lane's triangle may need it for this
+//    light: the host marks each triangle with the lights whose test can fire on it
+//    (blind_spot.py, a bit per light-table row), and the block ORs its lanes' marks once; a
+//    light no triangle is marked for has no test compiled in (PC_BLIND_SPOT_ROW). Elsewhere
+//    the light costs one scalar bit test a block;
 //  - the float64 specular path (PC_WIDE_SPECULAR, phong.h) asks for l in float64
 //    (wide_direction) in the blocks whose highlight it computes.
-// A block with no lane in either case costs the float32 path and one test per light.
 #ifndef PHONGCAST_LIGHTS_AT_H
 #define PHONGCAST_LIGHTS_AT_H
 
@@ -35,10 +35,7 @@ typedef struct {
     WideSurface s;
     SurfaceSource src;
 #endif
-#if PC_BLIND_SPOT
-    real position_slack;  // 4u |p| at the block's largest |p|: D without the light's part
-#endif
-#if !PC_WIDE && !PC_BLIND_SPOT
+#if !PC_WIDE
     int unused;  // C has no empty struct
 #endif
 } WideBlock;
@@ -55,18 +52,15 @@ PC_INLINE real abs_real(real x) {
     return x < R(0) ? -x : x;
 }
 
-// The largest |p| = |p.x| + |p.y| + |p.z| of the block's lanes.
-// (by halving, as any_lane: a loop over the lanes is scalar code)
-PC_INLINE real largest_abs_sum(vec3 p) {
-    realv a = abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z);
-#if VW == 16
-    PC_CAT(PC_REAL, 8) h8 = a.lo > a.hi ? a.lo : a.hi;
-#else
-    PC_CAT(PC_REAL, 8) h8 = a;
-#endif
-    PC_CAT(PC_REAL, 4) h4 = h8.lo > h8.hi ? h8.lo : h8.hi;
-    PC_CAT(PC_REAL, 2) h2 = h4.lo > h4.hi ? h4.lo : h4.hi;
-    return h2.x > h2.y ? h2.x : h2.y;
+// The light rows whose test some lane's triangle needs (bit r % 32 of the host's word for the
+// triangle, at prim + 1: entry 0, a miss, has none). A block inside one triangle reads one.
+PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes prim) {
+    if (all_lanes_equal(prim.v))
+        return face_lights[prim.s[0] + 1];
+    uint lights = 0;
+    for (int k = 0; k < VW; ++k)
+        lights |= face_lights[prim.s[k] + 1];
+    return lights;
 }
 #endif
 
@@ -82,10 +76,7 @@ PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
 #endif
     w.ready = 0;
 #endif
-#if PC_BLIND_SPOT
-    w.position_slack = R(4 * UNIT_ROUNDOFF) * largest_abs_sum(s.p);
-#endif
-#if !PC_WIDE && !PC_BLIND_SPOT
+#if !PC_WIDE
     w.unused = 0;
 #endif
     return w;
@@ -138,36 +129,28 @@ PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
 
 #if PC_BLIND_SPOT
 // The lanes where float32 cannot resolve this light, from the shading's own d and n.l: see
-// the top of this file. D for the block's largest |p| and this light, one scalar.
-PC_INLINE maskv blind_spot(__constant const real *row, WideBlock *w, realv d,
-                           realv n_dot_l) {
+// the top of this file. D for each lane's |p| and this light.
+PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_dot_l) {
     real light = abs_real(row[L_POSITION]) + abs_real(row[L_POSITION + 1]) +
                  abs_real(row[L_POSITION + 2]);
-    real slack = w->position_slack + R(UNIT_ROUNDOFF) * light;
+    realv slack = R(4 * UNIT_ROUNDOFF) * (abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z)) +
+                  R(UNIT_ROUNDOFF) * light;
     realv h = n_dot_l * d;  // the light's height above the tangent plane
     // where float32's h is below -2 slack, the true h is negative too: unlit either way
     return (d < slack * R(1 / BLIND_SPOT_SLOPE)) |
            ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
 }
-#endif
 
-PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
-                                             Surface s, WideBlock *w) {
-    return at_surface(directional_light(row, s.p), s);
-}
-
-// index: the row's number, for PC_BLIND_SPOT_ROW (a constant once the light loops unroll)
-PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
-                                       WideBlock *w) {
-#if PC_BLIND_SPOT
-    if (!PC_BLIND_SPOT_ROW(index))  // no hit point can be in this light's blind spot
-        return at_surface(point_light(row, s.p), s);
+// A point light in a block some of whose lanes' triangles may be in its blind spot: the
+// test, and float64 light geometry in the lanes it picks.
+PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int index,
+                                           Surface s, WideBlock *w) {
     vec3 to_light = v3_sub(row_vec3(row, L_POSITION), s.p);
     realv d = light_distance(to_light);
     vec3 l = v3_scale(to_light, R(1) / d);
     realv n_dot_l = v3_dot(s.n, l);
-    maskv exact = blind_spot(row, w, d, n_dot_l);
-    if (any_lane(exact)) {  // off the straight line: a few blocks at most (docs/lighting.md)
+    maskv exact = blind_spot(row, s.p, d, n_dot_l);
+    if (any_lane(exact)) {
         WideSurface *ws = wide_ready(s, w);
         widev d64;
         wvec3 l64 = wide_offset_direction(row, ws->p, &d64);
@@ -180,18 +163,40 @@ PC_INLINE IncidentLight point_light_at(__constant const real *row, const int ind
     IncidentLight in = point_light_from(row, l, d);
     in.n_dot_l = n_dot_l;
     return in;
-#else
-    return at_surface(point_light(row, s.p), s);
-#endif
 }
 
-// The spot cone of a narrow penumbra (1 / width above NARROW_CONE) in float64 where a lane
-// may be in it (the float32 t of the cone within its error of [0, 1]): the width divides
-// float32's rounding of cd and cos(outer) (accuracy.py).
-PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int index, Surface s,
-                                      WideBlock *w) {
-    IncidentLight in = point_light_at(row, index, s, w);
-#if PC_BLIND_SPOT
+// Whether the block runs light-table row `index`'s test, of a kind that has one (testable):
+// `tested` holds the rows its lanes' triangles are marked for (0 in the copy of the kernel's
+// code that most blocks run, shade.cl: there the test is no code).
+#define blind_spot_tested(testable, index, tested) \
+    ((testable) && PC_BLIND_SPOT_ROW(index) && ((tested) & (1u << ((index) % 32))))
+#else
+#define blind_spot_tested(testable, index, tested) 0
+#define point_light_tested point_light_at  // never called without PC_BLIND_SPOT
+#define spot_light_tested spot_light_at
+#endif
+#define directional_TESTABLE 0  // directional lights have no blind-spot test
+#define point_TESTABLE 1
+#define spot_TESTABLE 1
+
+PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
+                                             Surface s, WideBlock *w) {
+    return at_surface(directional_light(row, s.p), s);
+}
+#define directional_light_tested directional_light_at  // never called: not TESTABLE
+
+// index: the row's number, for PC_BLIND_SPOT_ROW (a constant once the light loops unroll)
+PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
+                                       WideBlock *w) {
+    return at_surface(point_light(row, s.p), s);
+}
+
+// The spot cone, given the point light: that of a narrow penumbra (1 / width above
+// NARROW_CONE) in float64 where a lane may be in it (the float32 t of the cone within its
+// error of [0, 1]): the width divides float32's rounding of cd and cos(outer) (accuracy.py).
+PC_INLINE IncidentLight spot_cone_at(__constant const real *row, IncidentLight in, Surface s,
+                                     WideBlock *w) {
+#if PC_NARROW_CONE
     real inv_width = row[L_INV_CONE_WIDTH];
     if (inv_width > R(NARROW_CONE)) {
         realv cd = v3_dot(row_vec3(row, L_DIRECTION), v3_neg(in.l));
@@ -213,5 +218,17 @@ PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int inde
 #endif
     return with_cone(row, in);
 }
+
+PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int index, Surface s,
+                                      WideBlock *w) {
+    return spot_cone_at(row, point_light_at(row, index, s, w), s, w);
+}
+
+#if PC_BLIND_SPOT
+PC_INLINE IncidentLight spot_light_tested(__constant const real *row, const int index,
+                                          Surface s, WideBlock *w) {
+    return spot_cone_at(row, point_light_tested(row, index, s, w), s, w);
+}
+#endif
 
 #endif

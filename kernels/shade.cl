@@ -5,8 +5,8 @@
 // says which layers besides the beauty the render keeps (the others are not stored: a
 // beauty-only render writes 16 bytes a pixel instead of 80), SHADOWS whether lights are
 // blocked (shadows.h), PHONG_ACCURATE and VW pick the precision and the vector width
-// (real.h), and PC_BLIND_SPOT and PC_WIDE_SPECULAR the float64 parts of a float32 kernel
-// (wide.h).
+// (real.h), and PC_BLIND_SPOT, PC_NARROW_CONE and PC_WIDE_SPECULAR the float64 parts of a
+// float32 kernel (wide.h).
 //
 // Inputs: the hit buffer, the mesh (float xyz positions and normals, int4 triangles: three
 // vertex indices and a material index, the object index of each triangle), the packed
@@ -33,14 +33,19 @@
 
 // Every light of the table, kind after kind in the host's order (PC_LIGHT_KINDS): for each kind
 // N_<KIND> rows, added by <kind>_light_at, blocked where its visibility bit says so (index:
-// the row's number). The loops unroll; a kind with no light is no code.
+// the row's number). The loops unroll; a kind with no light is no code. `tested`: the rows
+// whose blind-spot test this block runs (lights_at.h), 0 in the copy of the code every block
+// but a few runs, where the test is no code.
 #define ADD_LIGHTS_OF(KIND, kind)                                                  \
     _Pragma("unroll") for (int k = 0; k < N_##KIND; ++k, row += LIGHT_FIELDS, ++index) \
-        add_light(visible_light(kind##_light_at(row, index, s, &wide), index, visibility, \
-                                src.base, src.n), s, m, &wide, &acc);
+        add_light(visible_light(blind_spot_tested(kind##_TESTABLE, index, tested)          \
+                                ? kind##_light_tested(row, index, s, &wide)               \
+                                : kind##_light_at(row, index, s, &wide),                  \
+                                index, visibility, src.base, src.n), s, m, &wide, &acc);
 
 PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m,
-                                   SurfaceSource src, __global const uint *visibility) {
+                                   SurfaceSource src, __global const uint *visibility,
+                                   const uint tested) {
     DirectLight acc = {v3_uniform(R(0), R(0), R(0)), v3_uniform(R(0), R(0), R(0))};
     WideBlock wide = wide_block(m, src, s);  // the lanes in float64, if any (lights_at.h)
     __constant const real *row = lights;
@@ -49,23 +54,26 @@ PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, Pho
     return acc;
 }
 
-__kernel void shade(const int n,  // pixels
-                    __global const float *hit_t, __global const int *hit_prim,
-                    __global const float *hit_u, __global const float *hit_v,
-                    __global const float *positions, __global const float *normals,
-                    __global const int4 *triangles, __global const int *face_object,
-                    __global const real *materials, __constant const real *lights,
-                    __constant const real *environment,  // tables.py's E_* layout
-                    __global const uint *visibility,     // SHADOWS: words x n, else unused
-                    __global float *out_beauty, __global float *out_diffuse,
-                    __global float *out_specular, __global float *out_ambient,
-                    __global float *out_emissive, __global float *out_depth,
-                    __global float *out_normal, __global float *out_position,
-                    __global float *out_id) {
-    const int base = get_global_id(0) * VW;
-    if (base >= n)  // the grid is rounded up to whole work-groups
-        return;
-    int_lanes prim = {load_prims(hit_prim, base, n)};
+// The kernel's arguments, in its signature's order, for shade_block.
+#define SHADE_PARAMS                                                                     \
+    const int n, __global const float *hit_t, __global const int *hit_prim,                \
+        __global const float *hit_u, __global const float *hit_v,                          \
+        __global const float *positions, __global const float *normals,                    \
+        __global const int4 *triangles, __global const int *face_object,                   \
+        __global const uint *face_lights, __global const real *materials,                  \
+        __constant const real *lights, __constant const real *environment,                 \
+        __global const uint *visibility, __global float *out_beauty,                        \
+        __global float *out_diffuse, __global float *out_specular,                          \
+        __global float *out_ambient, __global float *out_emissive, __global float *out_depth, \
+        __global float *out_normal, __global float *out_position, __global float *out_id
+#define SHADE_ARGS                                                                         \
+    n, hit_t, hit_prim, hit_u, hit_v, positions, normals, triangles, face_object,          \
+        face_lights, materials, lights, environment, visibility, out_beauty, out_diffuse,   \
+        out_specular, out_ambient, out_emissive, out_depth, out_normal, out_position, out_id
+
+// One block of VW pixels from `base`, its lanes' triangles `prim`; `tested` as in
+// ADD_LIGHTS_OF.
+PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const uint tested) {
     maskv hit = convert_maskv(prim.v >= 0);
     vec3 background = row_vec3(environment, E_BACKGROUND);  // premultiplied: 0 if transparent
     vec3 zero = v3_uniform(R(0), R(0), R(0));
@@ -79,7 +87,7 @@ __kernel void shade(const int n,  // pixels
         Surface s = surface_at(positions, normals, triangles, prim, u, v, &material);
         PhongMaterial m = material_at(materials, material);
         SurfaceSource src = {positions, normals, triangles, hit_prim, hit_u, hit_v, base, n};
-        DirectLight direct = direct_light(lights, s, m, src, visibility);
+        DirectLight direct = direct_light(lights, s, m, src, visibility, tested);
         ambient = v3_pick(hit, v3_mul(row_vec3(environment, E_AMBIENT), m.m_a), zero);  // s_a m_a
         emissive = v3_pick(hit, m.m_e, zero);
         diffuse = v3_pick(hit, direct.diffuse, zero);
@@ -116,4 +124,44 @@ __kernel void shade(const int n,  // pixels
         store_plane(out_id, base, n, object_id);
         store_plane(plane_at(out_id, 1, n), base, n, material_id);
     }
+}
+
+#if PC_BLIND_SPOT
+// A block some of whose lanes' triangles are marked for a light's blind-spot test: a second
+// copy of the code, out of line, with the test. Inlined, or with the test in the light loop
+// of the one copy, it cost a scene that never runs it 1.07-1.13x: its registers crowd the
+// light loop every block runs (measured: bench/blind_spot.py, docs/lighting.md).
+__attribute__((noinline)) void shade_tested_block(SHADE_PARAMS, const int base,
+                                                  const intv prim, const uint tested) {
+    int_lanes lanes = {prim};
+    shade_block(SHADE_ARGS, base, lanes, tested);
+}
+#endif
+
+__kernel void shade(const int n,  // pixels
+                    __global const float *hit_t, __global const int *hit_prim,
+                    __global const float *hit_u, __global const float *hit_v,
+                    __global const float *positions, __global const float *normals,
+                    __global const int4 *triangles, __global const int *face_object,
+                    __global const uint *face_lights,  // PC_BLIND_SPOT: blind_spot.py's marks
+                    __global const real *materials, __constant const real *lights,
+                    __constant const real *environment,  // tables.py's E_* layout
+                    __global const uint *visibility,     // SHADOWS: words x n, else unused
+                    __global float *out_beauty, __global float *out_diffuse,
+                    __global float *out_specular, __global float *out_ambient,
+                    __global float *out_emissive, __global float *out_depth,
+                    __global float *out_normal, __global float *out_position,
+                    __global float *out_id) {
+    const int base = get_global_id(0) * VW;
+    if (base >= n)  // the grid is rounded up to whole work-groups
+        return;
+    int_lanes prim = {load_prims(hit_prim, base, n)};
+#if PC_BLIND_SPOT
+    const uint tested = blind_spot_lights(face_lights, prim);
+    if (tested) {  // a few blocks: on triangles near a light or its terminator
+        shade_tested_block(SHADE_ARGS, base, prim.v, tested);
+        return;
+    }
+#endif
+    shade_block(SHADE_ARGS, base, prim, 0);
 }

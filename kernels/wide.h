@@ -2,8 +2,8 @@
 // float32 cannot hold (docs/lighting.md, "precision auto"):
 //   PC_BLIND_SPOT 1: a point or spot light closer to a point, or to its tangent plane, than
 //                    the float32 position can resolve gets its light geometry (L - p, d, l,
-//                    n.l) in float64, for the rows PC_BLIND_SPOT_ROW names; and narrow spot
-//                    cones their penumbra (lights_at.h);
+//                    n.l) in float64, for the rows PC_BLIND_SPOT_ROW names (lights_at.h);
+//   PC_NARROW_CONE 1: narrow spot cones are float64 in their penumbra (lights_at.h);
 //   PC_WIDE_SPECULAR 1: blocks of a material whose shininess amplifies float32's rounding of
 //                    r.v beyond the contract compute n, l, v and r.v in float64, and x^sh
 //                    from that r.v (phong.h, power.h).
@@ -17,16 +17,19 @@
 #ifndef PC_BLIND_SPOT
 #define PC_BLIND_SPOT 0
 #endif
+#ifndef PC_NARROW_CONE
+#define PC_NARROW_CONE 0
+#endif
 #ifndef PC_WIDE_SPECULAR
 #define PC_WIDE_SPECULAR 0
 #endif
 #ifndef PC_BLIND_SPOT_ROW  // the light-table rows whose test can fire (blind_spot.py): all
 #define PC_BLIND_SPOT_ROW(i) 1
 #endif
-#if PHONG_ACCURATE && (PC_BLIND_SPOT || PC_WIDE_SPECULAR)
-#error "the accurate kernel is float64 throughout: PC_BLIND_SPOT and PC_WIDE_SPECULAR are 0"
+#define PC_WIDE (PC_BLIND_SPOT || PC_NARROW_CONE || PC_WIDE_SPECULAR)
+#if PHONG_ACCURATE && PC_WIDE
+#error "the accurate kernel is float64 throughout: PC_BLIND_SPOT, PC_NARROW_CONE, PC_WIDE_SPECULAR 0"
 #endif
-#define PC_WIDE (PC_BLIND_SPOT || PC_WIDE_SPECULAR)
 
 #if PC_WIDE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable

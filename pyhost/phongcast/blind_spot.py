@@ -1,28 +1,38 @@
-"""Which lights fast mode's blind-spot test can fire for, decided when the program is built.
+"""Which triangles fast mode's blind-spot test can fire on, for which lights, decided when the
+inputs are bound.
 
 The kernel (kernels/lights_at.h) takes a lane's light geometry in float64 where float32 cannot
 resolve a point or spot light, by the bound D = u (4 |p| + |L|) of the offset L - p's error
 (|.| the sum of the components' magnitudes): where B u d < D, B = BLIND_SPOT_SLOPE / u = 16,
 or where G u |h| < D (h > -2D), G = GRAZING_SLOPE / u = 64, h = n.(L - p) the light's height
-above the tangent plane. A light for which no hit point needs either does not get the test
-compiled in (no cost at all): that is decided here, on the mesh, where it can be decided
-exactly; every other light keeps it.
+above the tangent plane. The kernel runs that test only for the lights some lane's triangle
+is marked for here (a bit a light-table row, row r at bit r % 32), and a block whose
+triangles are all clear of a light shades it as if there were no test at all; a light no
+triangle is marked for has no test compiled in.
 
-  - Distance: |p| <= |L - p| + |L| <= sqrt(3) d + |L|, so B d < D needs
-    d < 5 |L| / (B - 4 sqrt(3)) = 0.55 |L|, whatever p: a light farther than that from every
-    surface is never in the first case.
-  - Height: on a flat triangle (its three vertex normals one and the same vector n: the
-    shading normal is n), h is affine in p, so where its corners' h have one sign, |h| - D /
-    (G u) is concave over the triangle (D is convex in p) and smallest at a corner: the
-    corners decide. A curved triangle (interpolated normals) is not decided: its terminator
-    can pass through the light.
-So a light needs no test when every triangle is flat and clear of it at its corners, by both
-bounds (with 1% to spare for float32's rounding of h and d): walls, floors, boxes and
-flat-shaded meshes away from the light. Any smooth mesh in the scene keeps the test for every
-point and spot light, and so does a mesh of more than LARGEST triangles (not looked at).
+On a triangle with corners p_j and vertex normals n_j, at barycentric weights w, the
+kernel's normal is N / |N|, N = sum_i w_i n_i, and p = sum_j w_j p_j, so
+    g(w) = N.(L - p) = sum_ij w_i w_j G_ij,  G_ij = n_i.(L - p_j),
+a quadratic whose Bernstein coefficients are G_ii and (G_ij + G_ji) / 2: g lies within
+their range over the whole triangle. |N| <= max_i |n_i| =: m, so |h| >= |g| / m. D is
+convex in p, so at most the blend sum_j w_j D(p_j), whose Bernstein coefficients are the
+corners' D and the edges' means. So:
+  - Height: where every coefficient of g / m - D / (G u) (or of -g / m - D / (G u)) is
+    positive, |h| > D / (G u) on the whole triangle (for a flat triangle, one normal, the
+    corners and edge midpoints: h is affine).
+  - Distance: d >= |h|, so the same with B in place of G; or d at least 0.55 |L| whatever p
+    (|p| <= sqrt(3) d + |L|, so B d < D needs d < 5 |L| / (B - 4 sqrt(3)) = 0.55 |L|), from
+    |h| >= the coefficients' smallest |.| / m or from the distance to the triangle's centroid
+    less its radius.
+Each with 1% to spare for float32's rounding of h, d and p. Walls, floors and boxes away
+from the lights are clear of them; on a smooth mesh, the triangles near each light's
+terminator (or near the light) are marked. A mesh of more than LARGEST triangles is not
+looked at: every triangle is marked for every point and spot light.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,58 +40,85 @@ from .accuracy import BLIND_SPOT_SLOPE, FLOAT32_EPS, GRAZING_SLOPE
 from .tables import L_POSITION, ShadingInputs
 
 CHUNK = 1 << 16  # triangles at a time: the corners in float64 are 72 bytes a triangle
-SPARE = 1.01  # the margin for float32's rounding of h and d
-# Above this many triangles the test is kept without looking: the rule costs about 0.2 us a
-# triangle and light on the host at every bind, and a flat mesh that large is rare.
+SPARE = 1.01  # the margin for float32's rounding of h, d and p
+# Above this many triangles every triangle is marked without looking: the rule costs about
+# 0.1 us a triangle and light on the host at every bind.
 LARGEST = 1 << 18
+BITS = 32  # light-table row r is bit r % BITS of a triangle's word (kernels/lights_at.h)
+# Bernstein coefficients of a quadratic in barycentric weights: pairs (i, j), i <= j
+PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
 
-def flat_normals(inputs: ShadingInputs) -> np.ndarray | None:
-    """(F, 3) float64: each triangle's normal if every triangle is flat, else None (found in
-    the first chunk that has a curved triangle: a smooth mesh costs one chunk)."""
+@dataclass(frozen=True)
+class BlindSpot:
+    """rows: the light-table rows whose test can fire somewhere (the rest have none compiled
+    in); faces: (F + 1,) uint32, entry f + 1 the bits of the rows triangle f needs the test
+    for, entry 0 (a miss, prim = -1) none."""
+
+    rows: tuple[int, ...]
+    faces: np.ndarray
+
+
+def blind_spot_faces(inputs: ShadingInputs) -> BlindSpot:
+    lights = inputs.lights
+    positional = tuple(i for i, kind in enumerate(lights.kinds) if kind != "directional")
     g = inputs.geometry
-    normals = []
+    faces = np.zeros(len(g.faces) + 1, np.uint32)
+    if not positional or not len(g.faces):
+        return BlindSpot((), faces)
+    if len(g.faces) > LARGEST:
+        faces[1:] = np.bitwise_or.reduce([np.uint32(1 << (i % BITS)) for i in positional])
+        return BlindSpot(positional, faces)
+    rows = []
     for start in range(0, len(g.faces), CHUNK):
-        corners = g.normals[g.faces[start:start + CHUNK]]  # (f, 3, 3)
-        n = corners[:, 0]
-        same = (corners[:, 1] == n).all(axis=1) & (corners[:, 2] == n).all(axis=1)
-        if not (same & (n != 0).any(axis=1)).all():  # a zero normal: the geometric one
-            return None
-        normals.append(n.astype(np.float64))
-    n = np.concatenate(normals)
-    return n / np.linalg.norm(n, axis=1)[:, None]
+        chunk = Corners(inputs, start)
+        for i in positional:
+            marked = chunk.marked(lights.rows[i, L_POSITION:L_POSITION + 3])
+            faces[1 + start:1 + start + len(marked)] |= np.where(
+                marked, np.uint32(1 << (i % BITS)), np.uint32(0))
+            if marked.any() and i not in rows:
+                rows.append(i)
+    return BlindSpot(tuple(sorted(rows)), faces)
 
 
 def blind_spot_rows(inputs: ShadingInputs) -> tuple[int, ...]:
     """The rows of the light table (point and spot lights) whose blind-spot test can fire."""
-    lights = inputs.lights
-    positional = tuple(i for i, kind in enumerate(lights.kinds) if kind != "directional")
-    g = inputs.geometry
-    if not positional or not len(g.faces):
-        return ()
-    if len(g.faces) > LARGEST:
-        return positional
-    normals = flat_normals(inputs)
-    if normals is None:
-        return positional
-    slope_d, slope_h = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS
-    return tuple(i for i in positional
-                 if not clear_of(lights.rows[i, L_POSITION:L_POSITION + 3], inputs, normals,
-                                 slope_d, slope_h))
+    return blind_spot_faces(inputs).rows
 
 
-def clear_of(position: np.ndarray, inputs: ShadingInputs, normals: np.ndarray,
-             slope_d: float, slope_h: float) -> bool:
-    """Whether no point of the flat mesh is in the blind spot of a light at `position`."""
-    g = inputs.geometry
-    light = position.astype(np.float32).astype(np.float64)  # as the kernel has it
-    light_norm = float(np.abs(light).sum())
-    near = SPARE * 5 * light_norm / (slope_d - 4 * np.sqrt(3))  # d below it: the first case
-    for start in range(0, len(g.faces), CHUNK):
-        corners = g.positions[g.faces[start:start + CHUNK]].astype(np.float64)  # (f, 3, 3)
-        h = np.einsum("fk,fck->fc", normals[start:start + CHUNK], light - corners)
-        grazing = SPARE * (4 * np.abs(corners).sum(axis=2) + light_norm) / slope_h
-        one_side = (h > 0).all(axis=1) | (h < 0).all(axis=1)
-        if not (one_side & (np.abs(h) >= np.maximum(grazing, near)).all(axis=1)).all():
-            return False
-    return True
+class Corners:
+    """A chunk of triangles in float64, with what the rule needs of them whatever the light."""
+
+    def __init__(self, inputs: ShadingInputs, start: int) -> None:
+        g = inputs.geometry
+        faces = g.faces[start:start + CHUNK]
+        self.p = g.positions[faces].astype(np.float64)  # (f, 3 corners, 3)
+        self.n = g.normals[faces].astype(np.float64)
+        # 1 / max_i |n_i|: |h| >= |g| / max |n_i| (0 where every normal is 0: marked below)
+        with np.errstate(divide="ignore"):
+            self.inv_m = 1 / np.linalg.norm(self.n, axis=2).max(axis=1)
+        self.n_dot_p = np.einsum("fik,fjk->fij", self.n, self.p)  # n_i.p_j
+        self.size = np.abs(self.p).sum(axis=2)  # |p_j|, (f, 3)
+        self.centroid = self.p.mean(axis=1)
+        self.radius = np.linalg.norm(self.p - self.centroid[:, None], axis=2).max(axis=1)
+
+    def marked(self, position: np.ndarray) -> np.ndarray:
+        """(f,) bool: the triangles on which the test can fire for a light at `position`."""
+        light = position.astype(np.float32).astype(np.float64)  # as the kernel has it
+        light_size = float(np.abs(light).sum())
+        big = np.einsum("fik,k->fi", self.n, light)[:, :, None] - self.n_dot_p  # G_ij
+        g = np.stack([0.5 * (big[:, i, j] + big[:, j, i]) for i, j in PAIRS], axis=1)
+        g *= np.where(np.isfinite(self.inv_m), self.inv_m, 0.0)[:, None]
+        slack = 4 * self.size + light_size  # D / u at the corners
+        slack = SPARE * np.stack([0.5 * (slack[:, i] + slack[:, j]) for i, j in PAIRS], axis=1)
+
+        def above(slope: float) -> np.ndarray:  # |h| > slack / slope on the whole triangle
+            return ((g > slack / slope).all(axis=1) | (-g > slack / slope).all(axis=1))
+
+        slope_d, slope_h = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS
+        near = SPARE * 5 * light_size / (slope_d - 4 * np.sqrt(3))  # d below it: the first case
+        one_side = (g > 0).all(axis=1) | (g < 0).all(axis=1)
+        nearest = np.maximum(np.where(one_side, np.abs(g).min(axis=1), 0.0),
+                             np.linalg.norm(light - self.centroid, axis=1) - self.radius)
+        clear_d = above(slope_d) | (nearest >= near) | (nearest >= slack.max(axis=1) / slope_d)
+        return ~(above(slope_h) & clear_d)

@@ -27,7 +27,7 @@ from .accuracy import (
     highlight_cutoff,
     max_shininess,
 )
-from .blind_spot import blind_spot_rows
+from .blind_spot import BlindSpot, blind_spot_faces
 from .choices import PRECISIONS
 from .cores import cores, limited
 from .errors import OpenCLError
@@ -168,22 +168,27 @@ class KernelConfig:
     shadow_slots: tuple[int, ...] = ()
     # the float64 parts of a float32 kernel (kernels/wide.h), each only where the scene asks:
     blind_spot: bool = False  # float64 light geometry where float32 cannot resolve a light
+    narrow_cone: bool = False  # float64 penumbra of spot cones narrower than 1 / NARROW_CONE
     wide_specular: bool = False  # float64 specular path above WIDE_SHININESS
     blind_rows: tuple[int, ...] = ()  # the light-table rows whose blind-spot test can fire
 
     @classmethod
     def for_inputs(cls, inputs: ShadingInputs, precision: str,
-                   layers: tuple[str, ...] = Layers.DEFAULT) -> KernelConfig:
+                   layers: tuple[str, ...] = Layers.DEFAULT,
+                   blind: BlindSpot | None = None) -> KernelConfig:
         """The program these inputs need: in float32 kernels, the blind-spot test for the
-        point and spot lights it can fire for (blind_spot.py) and the float64 cone of narrow
-        spots; the float64 specular path in `auto` for a scene using a shininess above
-        WIDE_SHININESS."""
+        point and spot lights it can fire for (blind_spot.py; `blind`, if given, is its
+        result for these inputs) and the float64 cone of narrow spots; the float64 specular
+        path in `auto` for a scene using a shininess above WIDE_SHININESS."""
         counts = tuple(inputs.lights.counts[kind] for kind in LIGHT_KINDS)
-        rows = () if precision == "accurate" else blind_spot_rows(inputs)
+        if precision == "accurate":
+            rows: tuple[int, ...] = ()
+        else:
+            rows = (blind or blind_spot_faces(inputs)).rows
         narrow = precision != "accurate" and any(
             kind == "spot" and row[L_INV_CONE_WIDTH] > NARROW_CONE
             for kind, row in zip(inputs.lights.kinds, inputs.lights.rows, strict=True))
-        return cls(counts, precision, layers, blind_spot=bool(rows) or narrow,
+        return cls(counts, precision, layers, blind_spot=bool(rows), narrow_cone=narrow,
                    wide_specular=precision == "auto" and max_shininess(inputs) > WIDE_SHININESS,
                    blind_rows=rows)
 
@@ -194,6 +199,7 @@ class KernelConfig:
                   for name in Layers.ALL if name != "beauty"]
         tested = "||".join(f"(i)=={row}" for row in self.blind_rows) or "0"
         wide = [f"-DPC_BLIND_SPOT={int(self.blind_spot)}", f"-DPC_BLIND_SPOT_ROW(i)=({tested})",
+                f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
                 f"-DPC_WIDE_SPECULAR={int(self.wide_specular)}",
                 f"-DUNIT_ROUNDOFF={FLOAT32_EPS!r}", f"-DBLIND_SPOT_SLOPE={BLIND_SPOT_SLOPE!r}",
                 f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}", f"-DNARROW_CONE={NARROW_CONE!r}",
@@ -375,9 +381,13 @@ class OpenCLShader:
                 lights[:, lo:lo + count] = x - x.astype(self.real).astype(np.float64)
             self._tables = {name: np.ascontiguousarray(a, dtype=self.real) for name, a in (
                 ("materials", materials), ("lights", lights), ("environment", environment))}
+        # the triangles' blind-spot marks (blind_spot.py): lights-dependent, with the tables
+        blind = blind_spot_faces(inputs) if self.precision != "accurate" else None
+        self._tables["face_lights"] = (blind.faces if blind is not None
+                                       else np.zeros(1, np.uint32))
         self._table_buffers = {name: self._wrap(a) for name, a in self._tables.items()}
         # the program these inputs need, but for the layers: once, not per launch
-        self._config = KernelConfig.for_inputs(inputs, self.precision)
+        self._config = KernelConfig.for_inputs(inputs, self.precision, blind=blind)
         self._inputs = inputs
 
     def _kernel_for(self, layers: tuple[str, ...], visibility: Visibility | None):
