@@ -11,8 +11,8 @@ typedef struct {
     vec3 l;     // unit vector towards the light (0 where the light sits on the point)
     realv att;  // intensity x falloff x cone
     realv n_dot_l;  // n.l at the surface, set by lights_at.h
-#if PC_WIDE
-    __constant const real *row;  // the light's row, for l in float64 (lights_at.h)
+#if PC_WIDE_SPECULAR
+    __constant const real *row;  // the light's row, for l in float64 (phong.h)
     bool positional;             // a point or spot light: l from its position
 #endif
     vec3 s_d;   // the light's diffuse colour
@@ -44,7 +44,7 @@ PC_INLINE IncidentLight light_colors(__constant const real *row) {
     IncidentLight in;
     in.s_d = row_vec3(row, L_COLOR);
     in.s_s = row_vec3(row, L_SPECULAR);
-#if PC_WIDE
+#if PC_WIDE_SPECULAR
     in.row = row;
     in.positional = false;
 #endif
@@ -68,7 +68,7 @@ PC_INLINE IncidentLight point_light_from(__constant const real *row, vec3 l, rea
     IncidentLight in = light_colors(row);
     in.l = l;
     in.att = row[L_INTENSITY] * distance_window(d, row[L_INV_RANGE]) * inverse_square(d);
-#if PC_WIDE
+#if PC_WIDE_SPECULAR
     in.positional = true;
 #endif
     return in;

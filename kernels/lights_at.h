@@ -110,6 +110,7 @@ PC_INLINE wvec3 wide_offset_direction(__constant const real *row, wvec3 p, widev
     return w3_scale(to_light, inv_d);
 }
 
+#if PC_WIDE_SPECULAR
 // l in float64: from the position for point and spot lights, from the direction and its
 // rounding error for directional ones.
 PC_INLINE wvec3 wide_direction(IncidentLight in, WideSurface *s) {
@@ -119,6 +120,7 @@ PC_INLINE wvec3 wide_direction(IncidentLight in, WideSurface *s) {
     }
     return w3_scale(row_wide3(in.row, L_DIRECTION, L_DIRECTION_LO), -1.0);
 }
+#endif
 #endif
 
 // n.l at the surface, for add_light (phong.h).

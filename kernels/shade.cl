@@ -158,7 +158,9 @@ __kernel void shade(const int n,  // pixels
     int_lanes prim = {load_prims(hit_prim, base, n)};
 #if PC_BLIND_SPOT
     const uint tested = blind_spot_lights(face_lights, prim);
-    if (tested) {  // a few blocks: on triangles near a light or its terminator
+    // a few blocks: on triangles near a light or its terminator. Marked unlikely: as a plain
+    // branch, the block layout around it cost the other blocks 1.02-1.03x (measured)
+    if (__builtin_expect(tested != 0, 0)) {
         shade_tested_block(SHADE_ARGS, base, prim.v, tested);
         return;
     }
