@@ -27,11 +27,12 @@
 #include "surface.h"
 
 // The block's float64 surface, computed the first time a light needs it: the position for
-// the blind spot, the normal and the view vector besides for the specular path.
+// the narrow cone, the normal besides for the blind spot, the view vector too for the
+// specular path.
 typedef struct {
 #if PC_WIDE
     bool specular;  // some lane's material takes the float64 specular path
-    int ready;      // 0: nothing computed, 1: s.p, 2: s.p, s.n and s.v
+    int ready;      // the parts of s computed (wide_surface): 0 none, 1 p, 2 p n, 3 p n v
     WideSurface s;
     SurfaceSource src;
 #endif
@@ -83,20 +84,21 @@ PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
 }
 
 #if PC_WIDE
-PC_INLINE wvec3 wide_p(Surface s, WideBlock *w) {
-    if (w->ready < 1) {
-        w->s = wide_surface(w->src, s.n, false);
-        w->ready = 1;
+// The block's float64 surface with at least `parts` of it (wide_surface).
+PC_INLINE WideSurface *wide_parts(Surface s, WideBlock *w, const int parts) {
+    if (w->ready < parts) {
+        w->s = wide_surface(w->src, s.n, parts);
+        w->ready = parts;
     }
-    return w->s.p;
+    return &w->s;
+}
+
+PC_INLINE wvec3 wide_p(Surface s, WideBlock *w) {
+    return wide_parts(s, w, 1)->p;
 }
 
 PC_INLINE WideSurface *wide_ready(Surface s, WideBlock *w) {
-    if (w->ready < 2) {
-        w->s = wide_surface(w->src, s.n, true);
-        w->ready = 2;
-    }
-    return &w->s;
+    return wide_parts(s, w, 3);
 }
 
 // l = (L - p) / d and d = max(|L - p|, DISTANCE_FLOOR) in float64, L from the row's float32
@@ -131,16 +133,18 @@ PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
 
 #if PC_BLIND_SPOT
 // The lanes where float32 cannot resolve this light, from the shading's own d and n.l: see
-// the top of this file. D for each lane's |p| and this light.
-PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_dot_l) {
+// the top of this file. D for each lane's |p| and this light. near: D > BLIND_SPOT_SLOPE d;
+// the result: near, or D > GRAZING_SLOPE h > -2D.
+PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_dot_l,
+                           maskv *near) {
     real light = abs_real(row[L_POSITION]) + abs_real(row[L_POSITION + 1]) +
                  abs_real(row[L_POSITION + 2]);
     realv slack = R(4 * UNIT_ROUNDOFF) * (abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z)) +
                   R(UNIT_ROUNDOFF) * light;
     realv h = n_dot_l * d;  // the light's height above the tangent plane
+    *near = d < slack * R(1 / BLIND_SPOT_SLOPE);
     // where float32's h is below -2 slack, the true h is negative too: unlit either way
-    return (d < slack * R(1 / BLIND_SPOT_SLOPE)) |
-           ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
+    return *near | ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
 }
 
 // A point light in a block some of whose lanes' triangles may be in its blind spot: the
@@ -151,16 +155,21 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
     realv d = light_distance(to_light);
     vec3 l = v3_scale(to_light, R(1) / d);
     realv n_dot_l = v3_dot(s.n, l);
-    maskv exact = blind_spot(row, s.p, d, n_dot_l);
+    maskv near;
+    maskv exact = blind_spot(row, s.p, d, n_dot_l, &near);
     if (any_lane(exact)) {
-        WideSurface *ws = wide_ready(s, w);
-        widev d64;
-        wvec3 l64 = wide_offset_direction(row, ws->p, &d64);
-        l = v3_pick(exact, narrow(l64), l);
-        d = pick(exact, convert_realv(d64), d);
-        // n.l from float64 n and l: float32's n and l are off by u in each component, which
-        // at a grazing light is no longer small against n.l (a tilted plane)
-        n_dot_l = pick(exact, convert_realv(w3_dot(ws->n, l64)), n_dot_l);
+        WideSurface *ws = wide_parts(s, w, 2);  // p and n
+        if (any_lane(near)) {  // d and l in float64 too: the light nearer than float32 resolves
+            widev d64;
+            wvec3 l64 = wide_offset_direction(row, ws->p, &d64);
+            l = v3_pick(near, narrow(l64), l);
+            d = pick(near, convert_realv(d64), d);
+        }
+        // n.l = h / d with h = n.(L - p) from float64 n, p and L: float32's n and l are off
+        // by u in each component, which at a grazing light is not small against n.l (a
+        // tilted plane); l and d, off by D / d <= BLIND_SPOT_SLOPE elsewhere, stay float32
+        widev h = w3_dot(ws->n, w3_sub(row_wide3(row, L_POSITION, L_POSITION_LO), ws->p));
+        n_dot_l = pick(exact, convert_realv(h) / d, n_dot_l);
     }
     IncidentLight in = point_light_from(row, l, d);
     in.n_dot_l = n_dot_l;

@@ -107,11 +107,11 @@ PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
 }
 
 // p of every lane in float64, from the same float32 corners and barycentrics; with
-// `normal`, n and v too, with float64's own square root and division (once a block:
-// r.v = 1 stays exactly 1), n turned to the side the float32 normal s_n was turned to
-// (face_forward), and where the vertex normals cancel, the float32 normal itself (an edge
-// case of measure zero).
-PC_INLINE WideSurface wide_surface(SurfaceSource src, vec3 s_n, bool normal) {
+// parts >= 2, n too, and with parts >= 3 v, with float64's own square root and division
+// (once a block: r.v = 1 stays exactly 1), n turned to the side the float32 normal s_n was
+// turned to (face_forward), and where the vertex normals cancel, the float32 normal itself
+// (an edge case of measure zero).
+PC_INLINE WideSurface wide_surface(SurfaceSource src, vec3 s_n, const int parts) {
     int_lanes prim = {load_prims(src.hit_prim, src.base, src.n)};
     widev u = convert_widev(load_floats(src.hit_u, src.base, src.n));
     widev v = convert_widev(load_floats(src.hit_v, src.base, src.n));
@@ -120,15 +120,16 @@ PC_INLINE WideSurface wide_surface(SurfaceSource src, vec3 s_n, bool normal) {
     gather_triangles(src.positions, src.normals, src.triangles, prim, p, nv, &material);
     WideSurface w;
     w.p = wide_barycentric(p[0], p[1], p[2], u, v);
-    if (!normal)
+    if (parts < 2)
         return w;
-    w.v = w3_safe_normalize(w3_scale(w.p, -1.0));
     wvec3 n = wide_barycentric(nv[0], nv[1], nv[2], u, v), n32 = widen(s_n);
     widev len2 = w3_dot(n, n);
     widemaskv cancelled = len2 <= 0.0;
     n = w3_scale(n, 1.0 / wide_sqrt(cancelled ? (widev)(1.0) : len2));
     n = w3_pick(w3_dot(n, n32) < 0.0, w3_scale(n, -1.0), n);
     w.n = w3_pick(cancelled, n32, n);
+    if (parts >= 3)
+        w.v = w3_safe_normalize(w3_scale(w.p, -1.0));
     return w;
 }
 #endif
