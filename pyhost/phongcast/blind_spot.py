@@ -87,38 +87,55 @@ def blind_spot_rows(inputs: ShadingInputs) -> tuple[int, ...]:
 
 
 class Corners:
-    """A chunk of triangles in float64, with what the rule needs of them whatever the light."""
+    """A chunk of triangles in float64, with what the rule needs of them whatever the light;
+    arrays of the chunk's length, corner by corner (a reduction over a short last axis is
+    slow in NumPy)."""
 
     def __init__(self, inputs: ShadingInputs, start: int) -> None:
         g = inputs.geometry
         faces = g.faces[start:start + CHUNK]
-        self.p = g.positions[faces].astype(np.float64)  # (f, 3 corners, 3)
-        self.n = g.normals[faces].astype(np.float64)
-        # 1 / max_i |n_i|: |h| >= |g| / max |n_i| (0 where every normal is 0: marked below)
-        with np.errstate(divide="ignore"):
-            self.inv_m = 1 / np.linalg.norm(self.n, axis=2).max(axis=1)
-        self.n_dot_p = np.einsum("fik,fjk->fij", self.n, self.p)  # n_i.p_j
-        self.size = np.abs(self.p).sum(axis=2)  # |p_j|, (f, 3)
-        self.centroid = self.p.mean(axis=1)
-        self.radius = np.linalg.norm(self.p - self.centroid[:, None], axis=2).max(axis=1)
+        # (3 xyz, 3 corners, f), contiguous: NumPy is slow on strided arrays
+        p = np.ascontiguousarray(g.positions[faces].astype(np.float64).transpose(2, 1, 0))
+        self.n = np.ascontiguousarray(g.normals[faces].astype(np.float64).transpose(2, 1, 0))
+        # 1 / max_i |n_i|: |h| >= |g| / max |n_i| (0 where every normal is 0: marked)
+        longest = np.sqrt((self.n ** 2).sum(axis=0)).max(axis=0)
+        self.inv_m = np.divide(1.0, longest, out=np.zeros_like(longest), where=longest > 0)
+        self.n_dot_p = np.array([[self.n[0, i] * p[0, j] + self.n[1, i] * p[1, j]
+                                  + self.n[2, i] * p[2, j] for j in range(3)]
+                                 for i in range(3)])  # n_i.p_j, (3, 3, f)
+        self.corner = 4 * SPARE * np.abs(p).sum(axis=0)  # the corners' part of D / u, spared
+        self.largest = self.corner.max(axis=0)
+        self.centroid = p.mean(axis=1)  # (3, f)
+        self.radius = np.sqrt(((p - self.centroid[:, None]) ** 2).sum(axis=0)).max(axis=0)
 
     def marked(self, position: np.ndarray) -> np.ndarray:
-        """(f,) bool: the triangles on which the test can fire for a light at `position`."""
+        """(f,) bool: the triangles on which the test can fire for a light at `position`.
+        Decided first with the corners' largest D (one bound a triangle), then, for the
+        triangles that leaves undecided, with D's blend over the triangle."""
         light = position.astype(np.float32).astype(np.float64)  # as the kernel has it
-        light_size = float(np.abs(light).sum())
-        big = np.einsum("fik,k->fi", self.n, light)[:, :, None] - self.n_dot_p  # G_ij
-        g = np.stack([0.5 * (big[:, i, j] + big[:, j, i]) for i, j in PAIRS], axis=1)
-        g *= np.where(np.isfinite(self.inv_m), self.inv_m, 0.0)[:, None]
-        slack = 4 * self.size + light_size  # D / u at the corners
-        slack = SPARE * np.stack([0.5 * (slack[:, i] + slack[:, j]) for i, j in PAIRS], axis=1)
-
-        def above(slope: float) -> np.ndarray:  # |h| > slack / slope on the whole triangle
-            return ((g > slack / slope).all(axis=1) | (-g > slack / slope).all(axis=1))
-
+        light_size = SPARE * float(np.abs(light).sum())
+        n_dot_l = self.n[0] * light[0] + self.n[1] * light[1] + self.n[2] * light[2]
+        big = n_dot_l[:, None] - self.n_dot_p  # G_ij = n_i.(L - p_j)
+        g = np.stack([0.5 * (big[i, j] + big[j, i]) for i, j in PAIRS]) * self.inv_m
+        low, high = g.min(axis=0), g.max(axis=0)
+        lowest = np.where(low > 0, low, np.where(high < 0, -high, 0.0))  # |h| at least
         slope_d, slope_h = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS
-        near = SPARE * 5 * light_size / (slope_d - 4 * np.sqrt(3))  # d below it: the first case
-        one_side = (g > 0).all(axis=1) | (g < 0).all(axis=1)
-        nearest = np.maximum(np.where(one_side, np.abs(g).min(axis=1), 0.0),
-                             np.linalg.norm(light - self.centroid, axis=1) - self.radius)
-        clear_d = above(slope_d) | (nearest >= near) | (nearest >= slack.max(axis=1) / slope_d)
-        return ~(above(slope_h) & clear_d)
+        near = 5 * light_size / (slope_d - 4 * np.sqrt(3))  # d below it: the first case
+        largest = self.largest + light_size
+        clear = (lowest > largest / slope_h) & ((lowest > largest / slope_d) | (lowest >= near))
+        rest = np.flatnonzero(~clear)
+        if len(rest):
+            g = g[:, rest]
+            corner = self.corner[:, rest] + light_size
+            slack = np.stack([0.5 * (corner[i] + corner[j]) for i, j in PAIRS])
+
+            def above(slope: float) -> np.ndarray:  # |h| > D / (slope u) on the triangle
+                return ((g - slack / slope).min(axis=0) > 0) | ((-g - slack / slope).min(axis=0)
+                                                                 > 0)
+
+            to_centroid = np.sqrt(((light[:, None] - self.centroid[:, rest]) ** 2).sum(axis=0))
+            nearest = np.maximum(lowest[rest], to_centroid - self.radius[rest])  # d at least
+            clear_d = (above(slope_d) | (nearest >= near)
+                       | (nearest >= slack.max(axis=0) / slope_d))
+            clear[rest] = above(slope_h) & clear_d
+        return ~clear
