@@ -94,6 +94,7 @@ def test_narrow_spot_cones(inner, outer):
     lights = (Light(kind="spot", position=(0.2, 1.5, 0.6), direction=(-0.1, -1.0, -0.3),
                     inner_angle=inner, outer_angle=outer, intensity=3.0),)
     traced = trace_scene(scene((1.0, 20.0), lights))
+    assert KernelConfig.for_inputs(traced.inputs, "fast").narrow_cone  # PC_NARROW_CONE
     check_auto(traced)
     ref, fast = traced.shade("numpy"), traced.shade("opencl", "fast")
     tol, floor = tolerance("fast", traced.inputs), contract_floor(traced.inputs)
@@ -117,7 +118,7 @@ def test_the_program_follows_the_scene():
     assert config((1.0, 1.0), LIGHTS, "fast").blind_spot
     assert not config((100.0, 1.0), LIGHTS, "fast").wide_specular
     accurate = config((100.0, 1.0), LIGHTS, "accurate")
-    assert not (accurate.blind_spot or accurate.wide_specular)
+    assert not (accurate.blind_spot or accurate.narrow_cone or accurate.wide_specular)
 
 
 def test_auto_is_fast_where_float32_holds():

@@ -6,6 +6,7 @@ float64 reference."""
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,8 +15,15 @@ from hypothesis import strategies as st
 
 from conftest import trace_scene
 from phongcast import Camera, Light, Material, Scene, SceneObject, blind_spot
-from phongcast.accuracy import contract_error, contract_floor, tolerance
-from phongcast.blind_spot import blind_spot_rows
+from phongcast.accuracy import (
+    BLIND_SPOT_SLOPE,
+    FLOAT32_EPS,
+    GRAZING_SLOPE,
+    contract_error,
+    contract_floor,
+    tolerance,
+)
+from phongcast.blind_spot import Corners, blind_spot_rows
 from phongcast.layers import Layers
 from phongcast.opencl import KernelConfig
 
@@ -84,8 +92,9 @@ def test_a_flat_scene_clear_of_its_lights_has_no_test():
 
 
 def test_what_keeps_the_test():
-    """A light near a flat plane, and any light with a smooth mesh in the scene (its
-    terminator can pass through the light), keep it; directional lights never have one."""
+    """A light near a flat plane, and any light with a smooth sphere in the scene (its
+    triangles along the light's terminator are marked), keep it; directional lights never
+    have one."""
     near = Light(kind="point", position=(0.0, -0.65, 0.0), intensity=1.0)
     far = Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0)
     sun = Light(kind="directional", direction=(0.0, -1.0, 0.0))
@@ -106,6 +115,58 @@ def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
     assert blind_spot_rows(inputs) == ()
     monkeypatch.setattr(blind_spot, "LARGEST", len(inputs.geometry.faces) - 1)
     assert blind_spot_rows(inputs) == (0,)
+
+
+def fires(corners: np.ndarray, normals: np.ndarray, light: np.ndarray, weights: np.ndarray
+          ) -> np.ndarray:
+    """(T,) bool: whether the kernel's test fires for a light at `light` at any of the
+    barycentric `weights` (W, 3) of each triangle (T corners (3, 3) and vertex normals), in
+    float64: D = u (4 |p| + |L|),
+    d = |L - p|, h = n.(L - p) with n the normalized blend of the vertex normals; D > 16u d,
+    or D > 64u h > -2D (|h| for either side: the kernel's n is turned to the viewer)."""
+    p = np.einsum("wc,tck->twk", weights, corners)
+    n = np.einsum("wc,tck->twk", weights, normals)
+    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    to_light = light - p
+    d = np.linalg.norm(to_light, axis=2)
+    h = np.abs((n * to_light).sum(axis=2))
+    slack = FLOAT32_EPS * (4 * np.abs(p).sum(axis=2) + np.abs(light).sum())
+    return ((slack > BLIND_SPOT_SLOPE * d) | (slack > GRAZING_SLOPE * h)).any(axis=1)
+
+
+def test_marked_triangles_hold_every_point_that_can_fire():
+    """The per-triangle rule (blind_spot.Corners) against the test itself, sampled: curved
+    triangles (vertex normals apart, of any length) whose planes pass at heights from 0 to 30
+    from a light, near it and far; every triangle on which some sampled point fires is
+    marked, and the rule is no blanket (most triangles far from the light are unmarked)."""
+    rng = np.random.default_rng(15)
+    count = 2000
+    steps = np.linspace(0, 1, 21)
+    weights = np.array([(1 - a - b, a, b) for a in steps for b in steps if a + b <= 1])
+    for light in (np.array([0.3, -0.2, 0.5]), np.array([-7.0, 4.0, -12.0])):
+        for height in (0.0, 1e-6, 1e-3, 0.05, 0.3, 1.0, 30.0):
+            axis = rng.normal(size=(count, 3))
+            axis /= np.linalg.norm(axis, axis=1)[:, None]
+            tangent = np.cross(axis, rng.normal(size=(count, 3)))
+            tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+            other = np.cross(axis, tangent)
+            spread = rng.uniform(0.01, 3.0, (count, 1, 1))
+            offsets = rng.normal(size=(count, 3, 2)) * spread
+            corners = (light + height * axis[:, None] + offsets[..., :1] * tangent[:, None]
+                       + offsets[..., 1:] * other[:, None]).astype(np.float32)
+            normals = ((axis[:, None] + rng.normal(0, 0.2, (count, 3, 3)))
+                       * rng.uniform(0.5, 2.0, (count, 3, 1))).astype(np.float32)
+            inputs = SimpleNamespace(geometry=SimpleNamespace(
+                positions=corners.reshape(-1, 3), normals=normals.reshape(-1, 3),
+                faces=np.arange(3 * count).reshape(count, 3)))
+            marked = Corners(inputs, 0).marked(light)
+            hits = fires(corners.astype(np.float64), normals.astype(np.float64),
+                         np.float32(light).astype(np.float64), weights)
+            assert not (hits & ~marked).any(), f"{light} {height}: unmarked triangles fire"
+            if height <= 1e-3:
+                assert hits.mean() > 0.5  # the sampling finds the blind spot
+            if height == 30.0:
+                assert marked.mean() < 0.2
 
 
 @settings(max_examples=20, deadline=None, derandomize=True, database=None,
