@@ -17,8 +17,9 @@ bootstrap interval. Scenes:
   benchmark  bench/workloads.py's covering scene (4 lights: directional, 2 point, spot);
   wall       the same wall and lights without the sphere: flat and clear of every light,
              so the program is built without the test (B is A's program);
-  hidden     the benchmark with its sphere behind the camera: the test compiled in (a
-             smooth mesh) and never firing (the test alone, on every lane);
+  hidden     the benchmark with its sphere behind the camera: the test compiled in (the
+             sphere's triangles along the terminators are marked) and never run (no
+             triangle in view is: what the test costs a block that does not need it);
   above      a plane seen from straight above, a point light 1e-6 over it: every lane takes
              the float64 path;
   on         the same, the light exactly in the plane.
@@ -81,7 +82,8 @@ def wall_scene(width: int, height: int) -> Scene:
 
 def hidden_scene(width: int, height: int) -> Scene:
     """covering_scene with its sphere behind the camera: the test is compiled in for every
-    point and spot light (a smooth mesh), and no lane in view is near a light."""
+    point and spot light (the sphere's triangles along their terminators are marked), and no
+    triangle in view is marked."""
     bench = covering_scene(width, height)
     sphere = replace(bench.objects[0], translate=(0.0, 0.0, 10.0))
     return replace(bench, objects=(sphere, *bench.objects[1:]))

@@ -10,13 +10,14 @@
 //    float32 resolves) or D > GRAZING_SLOPE h > -2D (a light at or near the surface's plane:
 //    exactly in it, n.l = 0 and the image is black, not float32's noise; below -2D the true
 //    h is negative as well, and the lane unlit in both); the slopes are the shares of the
-//    fast bound left to the light's geometry (accuracy.py). Those lanes get n.l from float64
-//    n and l too (on a tilted plane float32's rounding of n and l is not small against n.l
-//    there). The test runs only in a block where some lane's triangle may need it for this
-//    light: the host marks each triangle with the lights whose test can fire on it
-//    (blind_spot.py, a bit per light-table row), and the block ORs its lanes' marks once; a
-//    light no triangle is marked for has no test compiled in (PC_BLIND_SPOT_ROW). Elsewhere
-//    the light costs one scalar bit test a block;
+//    fast bound left to the light's geometry (accuracy.py). Those lanes get n.l = h / d with
+//    h from float64 n, p and L (on a tilted plane float32's rounding of n and l is not small
+//    against n.l there), the near ones d and l in float64 too. The test runs only in a block
+//    some of whose lanes' triangles may need it: the host marks each triangle with the
+//    lights whose test can fire on it (blind_spot.py, a bit per light-table row), the kernel
+//    ORs a block's marks once, and a block with none runs the code without the test
+//    (shade.cl); a light no triangle is marked for has no test compiled in
+//    (PC_BLIND_SPOT_ROW);
 //  - the float64 specular path (PC_WIDE_SPECULAR, phong.h) asks for l in float64
 //    (wide_direction) in the blocks whose highlight it computes.
 #ifndef PHONGCAST_LIGHTS_AT_H

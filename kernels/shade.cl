@@ -10,8 +10,9 @@
 //
 // Inputs: the hit buffer, the mesh (float xyz positions and normals, int4 triangles: three
 // vertex indices and a material index, the object index of each triangle), the packed
-// material, light and environment tables, and the visibility bits of the shadow-casting
-// lights (a placeholder without SHADOWS).
+// material, light and environment tables, the light rows whose blind-spot test each triangle
+// may need (blind_spot.py; unread without PC_BLIND_SPOT), and the visibility bits of the
+// shadow-casting lights (a placeholder without SHADOWS).
 // Outputs: planar layers of n floats a channel: beauty RGBA (premultiplied), the four terms
 // RGB, depth, normal, world position, ids (object, material); a layer that is not written gets
 // a placeholder buffer. The host binds every argument by its
@@ -129,7 +130,7 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
 #if PC_BLIND_SPOT
 // A block some of whose lanes' triangles are marked for a light's blind-spot test: a second
 // copy of the code, out of line, with the test. Inlined, or with the test in the light loop
-// of the one copy, it cost a scene that never runs it 1.07-1.13x: its registers crowd the
+// of the one copy, it cost a scene that never runs it 1.07-1.21x: its registers crowd the
 // light loop every block runs (measured: bench/blind_spot.py, docs/lighting.md).
 __attribute__((noinline)) void shade_tested_block(SHADE_PARAMS, const int base,
                                                   const intv prim, const uint tested) {

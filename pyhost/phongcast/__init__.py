@@ -12,8 +12,8 @@ The pipeline, one module a stage, every import pointing down it:
     samples     antialiasing: sub-pixel samples; refine, the pixels adaptive sampling refines;
                 supersample and reconstruct, tiles of samples and the filters
     tables      lights and materials packed for the shaders
-    opencl      the OpenCL kernels of kernels/ (blind_spot: which lights need its float64
-                test); reference, the NumPy float64 oracle
+    opencl      the OpenCL kernels of kernels/ (blind_spot: which triangles need its float64
+                test, for which lights); reference, the NumPy float64 oracle
     shadows     optional: occlusion rays (Embree) towards the lights, with reference's surface
     layers      the shaded image; film and png, the EXR and PNG out
     options     RenderOptions: how a scene is rendered; outputs, what is written where

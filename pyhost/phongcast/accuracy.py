@@ -42,8 +42,9 @@ def fast_tolerance(sh: float) -> float:
 WIDE_SHININESS = (ACCURATE_TOLERANCE / FLOAT32_EPS - 64) / 16
 # The blind spot (kernels/lights_at.h): float32's offset L - p to a point or spot light is off
 # by up to D = u (4 |p| + |L|); it moves d by D/d and the light's height h = n.(L - p) above
-# the surface by D. A lane's light geometry is float64 where D/d > BLIND_SPOT_SLOPE or
-# D/|h| > GRAZING_SLOPE; elsewhere att is within 2 x 16u and n.l = h/d within 64u + 16u,
+# the surface by D. A lane takes d, l and n.l in float64 where D/d > BLIND_SPOT_SLOPE, and
+# n.l = h/d with h in float64 where D/|h| > GRAZING_SLOPE (blind_spot.py marks the triangles
+# where either can happen); elsewhere att is within 2 x 16u and n.l = h/d within 64u + 16u,
 # relatively: one light's term within about 112u = 6.7e-6, inside auto's 1e-5, and of the
 # order of tol_fast's part free of sh, 64u.
 BLIND_SPOT_SLOPE = 16 * FLOAT32_EPS
