@@ -109,12 +109,16 @@ def test_what_keeps_the_test():
 
 
 def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
-    """The rule does not look at meshes above LARGEST triangles: the test stays."""
+    """The rule does not look at meshes above LARGEST triangles: the test stays, every
+    triangle marked (every block runs the tested copy of the code), and the image is right."""
     light = Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0)
-    inputs = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0))).inputs
+    traced = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0)))
+    inputs = traced.inputs
     assert blind_spot_rows(inputs) == ()
     monkeypatch.setattr(blind_spot, "LARGEST", len(inputs.geometry.faces) - 1)
     assert blind_spot_rows(inputs) == (0,)
+    assert (blind_spot.blind_spot_faces(inputs).faces[1:] == 1).all()
+    check(traced)
 
 
 def fires(corners: np.ndarray, normals: np.ndarray, light: np.ndarray, weights: np.ndarray
