@@ -36,6 +36,7 @@ typedef struct {
     int ready;      // the parts of s computed (wide_surface): 0 none, 1 p, 2 p n, 3 p n v
     WideSurface s;
     SurfaceSource src;
+    const vec3 *corners;  // surface_at's corners, or 0: gathered again
 #endif
 #if !PC_WIDE
     int unused;  // C has no empty struct
@@ -68,10 +69,12 @@ PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes pri
 
 // Whether the block takes the float64 specular path: some lane's material has a shininess
 // above WIDE_SHININESS, where float32's bound exceeds the contract (accuracy.py).
-PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
+PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s,
+                               const vec3 *corners) {
     WideBlock w;
 #if PC_WIDE
     w.src = src;
+    w.corners = corners;
     w.specular = false;
 #if PC_WIDE_SPECULAR
     w.specular = any_lane(m.sh > R(WIDE_SHININESS));
@@ -88,7 +91,7 @@ PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
 // The block's float64 surface with at least `parts` of it (wide_surface).
 PC_INLINE WideSurface *wide_parts(Surface s, WideBlock *w, const int parts) {
     if (w->ready < parts) {
-        w->s = wide_surface(w->src, s.n, parts);
+        w->s = wide_surface(w->src, s.n, parts, w->corners);
         w->ready = parts;
     }
     return &w->s;

@@ -46,9 +46,10 @@
 
 PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, PhongMaterial m,
                                    SurfaceSource src, __global const uint *visibility,
-                                   const uint tested) {
+                                   const uint tested, const vec3 *corners) {
     DirectLight acc = {v3_uniform(R(0), R(0), R(0)), v3_uniform(R(0), R(0), R(0))};
-    WideBlock wide = wide_block(m, src, s);  // the lanes in float64, if any (lights_at.h)
+    // the lanes in float64, if any (lights_at.h)
+    WideBlock wide = wide_block(m, src, s, corners);
     __constant const real *row = lights;
     int index = 0;
     PC_LIGHT_KINDS(ADD_LIGHTS_OF)
@@ -85,10 +86,14 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
     if (any_lane(hit)) {
         realv u = convert_realv(load_floats(hit_u, base, n));
         realv v = convert_realv(load_floats(hit_v, base, n));
-        Surface s = surface_at(positions, normals, triangles, prim, u, v, &material);
+        // the tested copy keeps the corners for its float64 surface (gathered again, they were
+        // most of its cost); the other copy has none
+        vec3 corners[6];
+        vec3 *kept = tested ? corners : 0;
+        Surface s = surface_at(positions, normals, triangles, prim, u, v, &material, kept);
         PhongMaterial m = material_at(materials, material);
         SurfaceSource src = {positions, normals, triangles, hit_prim, hit_u, hit_v, base, n};
-        DirectLight direct = direct_light(lights, s, m, src, visibility, tested);
+        DirectLight direct = direct_light(lights, s, m, src, visibility, tested, kept);
         ambient = v3_pick(hit, v3_mul(row_vec3(environment, E_AMBIENT), m.m_a), zero);  // s_a m_a
         emissive = v3_pick(hit, m.m_e, zero);
         diffuse = v3_pick(hit, direct.diffuse, zero);

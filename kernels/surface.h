@@ -80,12 +80,17 @@ PC_INLINE void gather_triangles(__global const float *positions, __global const 
 }
 
 // Position, normal and view vector at each lane's hit; the material index of each lane's
-// triangle into `material`.
+// triangle into `material`; the corners' positions and normals into `corners` (six), unless 0.
 PC_INLINE Surface surface_at(__global const float *positions, __global const float *normals,
                           __global const int4 *triangles, int_lanes prim, realv u, realv v,
-                          int_lanes *material) {
+                          int_lanes *material, vec3 *corners) {
     vec3 p[3], nv[3];
     gather_triangles(positions, normals, triangles, prim, p, nv, material);
+    if (corners)
+        for (int c = 0; c < 3; ++c) {
+            corners[c] = p[c];
+            corners[3 + c] = nv[c];
+        }
     vec3 ng = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
     Surface s;
     s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
@@ -111,13 +116,22 @@ PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
 // (once a block: r.v = 1 stays exactly 1), n turned to the side the float32 normal s_n was
 // turned to (face_forward), and where the vertex normals cancel, the float32 normal itself
 // (an edge case of measure zero).
-PC_INLINE WideSurface wide_surface(SurfaceSource src, vec3 s_n, const int parts) {
-    int_lanes prim = {load_prims(src.hit_prim, src.base, src.n)};
+// corners: surface_at's, or 0 (gathered again).
+PC_INLINE WideSurface wide_surface(SurfaceSource src, vec3 s_n, const int parts,
+                                   const vec3 *corners) {
     widev u = convert_widev(load_floats(src.hit_u, src.base, src.n));
     widev v = convert_widev(load_floats(src.hit_v, src.base, src.n));
     vec3 p[3], nv[3];
-    int_lanes material;
-    gather_triangles(src.positions, src.normals, src.triangles, prim, p, nv, &material);
+    if (corners) {
+        for (int c = 0; c < 3; ++c) {
+            p[c] = corners[c];
+            nv[c] = corners[3 + c];
+        }
+    } else {
+        int_lanes prim = {load_prims(src.hit_prim, src.base, src.n)};
+        int_lanes material;
+        gather_triangles(src.positions, src.normals, src.triangles, prim, p, nv, &material);
+    }
     WideSurface w;
     w.p = wide_barycentric(p[0], p[1], p[2], u, v);
     if (parts < 2)
