@@ -86,10 +86,11 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
     if (any_lane(hit)) {
         realv u = convert_realv(load_floats(hit_u, base, n));
         realv v = convert_realv(load_floats(hit_v, base, n));
-        // the tested copy keeps the corners for its float64 surface (gathered again, they were
-        // most of its cost); the other copy has none
+        // the tested copy keeps a mixed block's corners for its float64 surface (gathered
+        // again, they were most of its cost; one triangle's are cheaper to read again than to
+        // keep through the light loop, measured); the other copy keeps none
         vec3 corners[6];
-        vec3 *kept = tested ? corners : 0;
+        vec3 *kept = tested && !all_lanes_equal(prim.v) ? corners : 0;
         Surface s = surface_at(positions, normals, triangles, prim, u, v, &material, kept);
         PhongMaterial m = material_at(materials, material);
         SurfaceSource src = {positions, normals, triangles, hit_prim, hit_u, hit_v, base, n};
