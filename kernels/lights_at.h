@@ -10,15 +10,16 @@
 //    float32 resolves) or D > GRAZING_SLOPE h > -2D (a light at or near the surface's plane:
 //    exactly in it, n.l = 0 and the image is black, not float32's noise; below -2D the true
 //    h is negative as well, and the lane unlit in both); the slopes are the shares of the
-//    fast bound left to the light's geometry (accuracy.py). D is taken at the block's
-//    largest |p| (one bound a block and light), so that the test is three comparisons a
-//    lane on the d and n.l the shading computes anyway. Those lanes get n.l from float64 n
-//    and l too (on a tilted plane float32's rounding of n and l is not small against n.l
-//    there). A light for which no hit point can pass the test, decided on the mesh when
-//    the program is built (blind_spot.py, PC_BLIND_SPOT_ROW), has no test compiled in;
+//    fast bound left to the light's geometry (accuracy.py). Those lanes get n.l = h / d with
+//    h from float64 n, p and L (on a tilted plane float32's rounding of n and l is not small
+//    against n.l there), the near ones d and l in float64 too. The test runs only in a block
+//    some of whose lanes' triangles may need it: the host marks each triangle with the
+//    lights whose test can fire on it (blind_spot.py, a bit per light-table row), the kernel
+//    ORs a block's marks once, and a block with none runs the code without the test
+//    (shade.cl); a light no triangle is marked for has no test compiled in
+//    (PC_BLIND_SPOT_ROW);
 //  - the float64 specular path (PC_WIDE_SPECULAR, phong.h) asks for l in float64
 //    (wide_direction) in the blocks whose highlight it computes.
-// A block with no lane in either case costs the float32 path and one test per light.
 #ifndef PHONGCAST_LIGHTS_AT_H
 #define PHONGCAST_LIGHTS_AT_H
 
@@ -27,18 +28,17 @@
 #include "surface.h"
 
 // The block's float64 surface, computed the first time a light needs it: the position for
-// the blind spot, the normal and the view vector besides for the specular path.
+// the narrow cone, the normal besides for the blind spot, the view vector too for the
+// specular path.
 typedef struct {
 #if PC_WIDE
     bool specular;  // some lane's material takes the float64 specular path
-    int ready;      // 0: nothing computed, 1: s.p, 2: s.p, s.n and s.v
+    int ready;      // the parts of s computed (wide_surface): 0 none, 1 p, 2 p n, 3 p n v
     WideSurface s;
     SurfaceSource src;
+    const vec3 *corners;  // surface_at's corners, or 0: gathered again
 #endif
-#if PC_BLIND_SPOT
-    real position_slack;  // 4u |p| at the block's largest |p|: D without the light's part
-#endif
-#if !PC_WIDE && !PC_BLIND_SPOT
+#if !PC_WIDE
     int unused;  // C has no empty struct
 #endif
 } WideBlock;
@@ -55,57 +55,54 @@ PC_INLINE real abs_real(real x) {
     return x < R(0) ? -x : x;
 }
 
-// The largest |p| = |p.x| + |p.y| + |p.z| of the block's lanes.
-// (by halving, as any_lane: a loop over the lanes is scalar code)
-PC_INLINE real largest_abs_sum(vec3 p) {
-    realv a = abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z);
-#if VW == 16
-    PC_CAT(PC_REAL, 8) h8 = a.lo > a.hi ? a.lo : a.hi;
-#else
-    PC_CAT(PC_REAL, 8) h8 = a;
-#endif
-    PC_CAT(PC_REAL, 4) h4 = h8.lo > h8.hi ? h8.lo : h8.hi;
-    PC_CAT(PC_REAL, 2) h2 = h4.lo > h4.hi ? h4.lo : h4.hi;
-    return h2.x > h2.y ? h2.x : h2.y;
+// The light rows whose test some lane's triangle needs (bit r % 32 of the host's word for the
+// triangle, at prim + 1: entry 0, a miss, has none). A block inside one triangle reads one.
+PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes prim) {
+    if (all_lanes_equal(prim.v))
+        return face_lights[prim.s[0] + 1];
+    uint lights = 0;
+    for (int k = 0; k < VW; ++k)
+        lights |= face_lights[prim.s[k] + 1];
+    return lights;
 }
 #endif
 
 // Whether the block takes the float64 specular path: some lane's material has a shininess
 // above WIDE_SHININESS, where float32's bound exceeds the contract (accuracy.py).
-PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s) {
+PC_INLINE WideBlock wide_block(PhongMaterial m, SurfaceSource src, Surface s,
+                               const vec3 *corners) {
     WideBlock w;
 #if PC_WIDE
     w.src = src;
+    w.corners = corners;
     w.specular = false;
 #if PC_WIDE_SPECULAR
     w.specular = any_lane(m.sh > R(WIDE_SHININESS));
 #endif
     w.ready = 0;
 #endif
-#if PC_BLIND_SPOT
-    w.position_slack = R(4 * UNIT_ROUNDOFF) * largest_abs_sum(s.p);
-#endif
-#if !PC_WIDE && !PC_BLIND_SPOT
+#if !PC_WIDE
     w.unused = 0;
 #endif
     return w;
 }
 
 #if PC_WIDE
-PC_INLINE wvec3 wide_p(Surface s, WideBlock *w) {
-    if (w->ready < 1) {
-        w->s = wide_surface(w->src, s.n, false);
-        w->ready = 1;
+// The block's float64 surface with at least `parts` of it (wide_surface).
+PC_INLINE WideSurface *wide_parts(Surface s, WideBlock *w, const int parts) {
+    if (w->ready < parts) {
+        w->s = wide_surface(w->src, s.n, parts, w->corners);
+        w->ready = parts;
     }
-    return w->s.p;
+    return &w->s;
+}
+
+PC_INLINE wvec3 wide_p(Surface s, WideBlock *w) {
+    return wide_parts(s, w, 1)->p;
 }
 
 PC_INLINE WideSurface *wide_ready(Surface s, WideBlock *w) {
-    if (w->ready < 2) {
-        w->s = wide_surface(w->src, s.n, true);
-        w->ready = 2;
-    }
-    return &w->s;
+    return wide_parts(s, w, 3);
 }
 
 // l = (L - p) / d and d = max(|L - p|, DISTANCE_FLOOR) in float64, L from the row's float32
@@ -119,6 +116,7 @@ PC_INLINE wvec3 wide_offset_direction(__constant const real *row, wvec3 p, widev
     return w3_scale(to_light, inv_d);
 }
 
+#if PC_WIDE_SPECULAR
 // l in float64: from the position for point and spot lights, from the direction and its
 // rounding error for directional ones.
 PC_INLINE wvec3 wide_direction(IncidentLight in, WideSurface *s) {
@@ -129,6 +127,7 @@ PC_INLINE wvec3 wide_direction(IncidentLight in, WideSurface *s) {
     return w3_scale(row_wide3(in.row, L_DIRECTION, L_DIRECTION_LO), -1.0);
 }
 #endif
+#endif
 
 // n.l at the surface, for add_light (phong.h).
 PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
@@ -138,60 +137,81 @@ PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
 
 #if PC_BLIND_SPOT
 // The lanes where float32 cannot resolve this light, from the shading's own d and n.l: see
-// the top of this file. D for the block's largest |p| and this light, one scalar.
-PC_INLINE maskv blind_spot(__constant const real *row, WideBlock *w, realv d,
-                           realv n_dot_l) {
+// the top of this file. D for each lane's |p| and this light. near: D > BLIND_SPOT_SLOPE d;
+// the result: near, or D > GRAZING_SLOPE h > -2D.
+PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_dot_l,
+                           maskv *near) {
     real light = abs_real(row[L_POSITION]) + abs_real(row[L_POSITION + 1]) +
                  abs_real(row[L_POSITION + 2]);
-    real slack = w->position_slack + R(UNIT_ROUNDOFF) * light;
+    realv slack = R(4 * UNIT_ROUNDOFF) * (abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z)) +
+                  R(UNIT_ROUNDOFF) * light;
     realv h = n_dot_l * d;  // the light's height above the tangent plane
+    *near = d < slack * R(1 / BLIND_SPOT_SLOPE);
     // where float32's h is below -2 slack, the true h is negative too: unlit either way
-    return (d < slack * R(1 / BLIND_SPOT_SLOPE)) |
-           ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
+    return *near | ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
 }
+
+// A point light in a block some of whose lanes' triangles may be in its blind spot: the
+// test, and float64 light geometry in the lanes it picks.
+PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int index,
+                                           Surface s, WideBlock *w) {
+    vec3 to_light = v3_sub(row_vec3(row, L_POSITION), s.p);
+    realv d = light_distance(to_light);
+    vec3 l = v3_scale(to_light, R(1) / d);
+    realv n_dot_l = v3_dot(s.n, l);
+    maskv near;
+    maskv exact = blind_spot(row, s.p, d, n_dot_l, &near);
+    if (any_lane(exact)) {
+        WideSurface *ws = wide_parts(s, w, 2);  // p and n
+        if (any_lane(near)) {  // d and l in float64 too: the light nearer than float32 resolves
+            widev d64;
+            wvec3 l64 = wide_offset_direction(row, ws->p, &d64);
+            l = v3_pick(near, narrow(l64), l);
+            d = pick(near, convert_realv(d64), d);
+        }
+        // n.l = h / d with h = n.(L - p) from float64 n, p and L: float32's n and l are off
+        // by u in each component, which at a grazing light is not small against n.l (a
+        // tilted plane); l and d, off by D / d <= BLIND_SPOT_SLOPE elsewhere, stay float32
+        widev h = w3_dot(ws->n, w3_sub(row_wide3(row, L_POSITION, L_POSITION_LO), ws->p));
+        n_dot_l = pick(exact, convert_realv(h) / d, n_dot_l);
+    }
+    IncidentLight in = point_light_from(row, l, d);
+    in.n_dot_l = n_dot_l;
+    return in;
+}
+
+// Whether the block runs light-table row `index`'s test, of a kind that has one (testable):
+// `tested` holds the rows its lanes' triangles are marked for (0 in the copy of the kernel's
+// code that most blocks run, shade.cl: there the test is no code).
+#define blind_spot_tested(testable, index, tested) \
+    ((testable) && PC_BLIND_SPOT_ROW(index) && ((tested) & (1u << ((index) % 32))))
+#else
+#define blind_spot_tested(testable, index, tested) 0
+#define point_light_tested point_light_at  // never called without PC_BLIND_SPOT
+#define spot_light_tested spot_light_at
 #endif
+#define directional_TESTABLE 0  // directional lights have no blind-spot test
+#define point_TESTABLE 1
+#define spot_TESTABLE 1
 
 PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
                                              Surface s, WideBlock *w) {
     return at_surface(directional_light(row, s.p), s);
 }
+#define directional_light_tested directional_light_at  // never called: not TESTABLE
 
 // index: the row's number, for PC_BLIND_SPOT_ROW (a constant once the light loops unroll)
 PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
                                        WideBlock *w) {
-#if PC_BLIND_SPOT
-    if (!PC_BLIND_SPOT_ROW(index))  // no hit point can be in this light's blind spot
-        return at_surface(point_light(row, s.p), s);
-    vec3 to_light = v3_sub(row_vec3(row, L_POSITION), s.p);
-    realv d = light_distance(to_light);
-    vec3 l = v3_scale(to_light, R(1) / d);
-    realv n_dot_l = v3_dot(s.n, l);
-    maskv exact = blind_spot(row, w, d, n_dot_l);
-    if (any_lane(exact)) {  // off the straight line: a few blocks at most (docs/lighting.md)
-        WideSurface *ws = wide_ready(s, w);
-        widev d64;
-        wvec3 l64 = wide_offset_direction(row, ws->p, &d64);
-        l = v3_pick(exact, narrow(l64), l);
-        d = pick(exact, convert_realv(d64), d);
-        // n.l from float64 n and l: float32's n and l are off by u in each component, which
-        // at a grazing light is no longer small against n.l (a tilted plane)
-        n_dot_l = pick(exact, convert_realv(w3_dot(ws->n, l64)), n_dot_l);
-    }
-    IncidentLight in = point_light_from(row, l, d);
-    in.n_dot_l = n_dot_l;
-    return in;
-#else
     return at_surface(point_light(row, s.p), s);
-#endif
 }
 
-// The spot cone of a narrow penumbra (1 / width above NARROW_CONE) in float64 where a lane
-// may be in it (the float32 t of the cone within its error of [0, 1]): the width divides
-// float32's rounding of cd and cos(outer) (accuracy.py).
-PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int index, Surface s,
-                                      WideBlock *w) {
-    IncidentLight in = point_light_at(row, index, s, w);
-#if PC_BLIND_SPOT
+// The spot cone, given the point light: that of a narrow penumbra (1 / width above
+// NARROW_CONE) in float64 where a lane may be in it (the float32 t of the cone within its
+// error of [0, 1]): the width divides float32's rounding of cd and cos(outer) (accuracy.py).
+PC_INLINE IncidentLight spot_cone_at(__constant const real *row, IncidentLight in, Surface s,
+                                     WideBlock *w) {
+#if PC_NARROW_CONE
     real inv_width = row[L_INV_CONE_WIDTH];
     if (inv_width > R(NARROW_CONE)) {
         realv cd = v3_dot(row_vec3(row, L_DIRECTION), v3_neg(in.l));
@@ -213,5 +233,17 @@ PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int inde
 #endif
     return with_cone(row, in);
 }
+
+PC_INLINE IncidentLight spot_light_at(__constant const real *row, const int index, Surface s,
+                                      WideBlock *w) {
+    return spot_cone_at(row, point_light_at(row, index, s, w), s, w);
+}
+
+#if PC_BLIND_SPOT
+PC_INLINE IncidentLight spot_light_tested(__constant const real *row, const int index,
+                                          Surface s, WideBlock *w) {
+    return spot_cone_at(row, point_light_tested(row, index, s, w), s, w);
+}
+#endif
 
 #endif
