@@ -74,10 +74,18 @@ PC_INLINE IncidentLight point_light_from(__constant const real *row, vec3 l, rea
     return in;
 }
 
-PC_INLINE IncidentLight point_light(__constant const real *row, vec3 p) {
+// l = (L - p) / d towards a point or spot light, and d: the one statement of both, which the
+// blind-spot test's copy of the block's code (lights_at.h) shares bit for bit.
+PC_INLINE vec3 point_direction(__constant const real *row, vec3 p, realv *d) {
     vec3 to_light = v3_sub(row_vec3(row, L_POSITION), p);
-    realv d = light_distance(to_light);
-    return point_light_from(row, v3_scale(to_light, R(1) / d), d);
+    *d = light_distance(to_light);
+    return v3_scale(to_light, R(1) / *d);
+}
+
+PC_INLINE IncidentLight point_light(__constant const real *row, vec3 p) {
+    realv d;
+    vec3 l = point_direction(row, p, &d);
+    return point_light_from(row, l, d);
 }
 
 // A point light's incident light times the spot cone around the row's direction.

@@ -18,6 +18,8 @@
 //    ORs a block's marks once, and a block with none runs the code without the test
 //    (shade.cl); a light no triangle is marked for has no test compiled in
 //    (PC_BLIND_SPOT_ROW);
+//  - a spot cone narrower than 1 / NARROW_CONE (PC_NARROW_CONE, compiled in for a scene that
+//    has one): cd and the cone in float64 in the blocks of its penumbra (spot_cone_at);
 //  - the float64 specular path (PC_WIDE_SPECULAR, phong.h) asks for l in float64
 //    (wide_direction) in the blocks whose highlight it computes.
 #ifndef PHONGCAST_LIGHTS_AT_H
@@ -55,8 +57,9 @@ PC_INLINE real abs_real(real x) {
     return x < R(0) ? -x : x;
 }
 
-// The light rows whose test some lane's triangle needs (bit r % 32 of the host's word for the
-// triangle, at prim + 1: entry 0, a miss, has none). A block inside one triangle reads one.
+// The light rows whose test some lane's triangle needs (bit r % BLIND_SPOT_BITS of the host's
+// word for the triangle, at prim + 1: entry 0, a miss, has none). A block inside one
+// triangle reads one.
 PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes prim) {
     if (all_lanes_equal(prim.v))
         return face_lights[prim.s[0] + 1];
@@ -152,12 +155,13 @@ PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_
 }
 
 // A point light in a block some of whose lanes' triangles may be in its blind spot: the
-// test, and float64 light geometry in the lanes it picks.
+// test, and float64 light geometry in the lanes it picks; elsewhere the same float32
+// arithmetic as point_light_at. (index and w, unused by the kinds without a test, are there
+// for the light loop's one call for every kind, shade.cl's ADD_LIGHTS_OF.)
 PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int index,
                                            Surface s, WideBlock *w) {
-    vec3 to_light = v3_sub(row_vec3(row, L_POSITION), s.p);
-    realv d = light_distance(to_light);
-    vec3 l = v3_scale(to_light, R(1) / d);
+    realv d;
+    vec3 l = point_direction(row, s.p, &d);
     realv n_dot_l = v3_dot(s.n, l);
     maskv near;
     maskv exact = blind_spot(row, s.p, d, n_dot_l, &near);
@@ -182,9 +186,10 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
 
 // Whether the block runs light-table row `index`'s test, of a kind that has one (testable):
 // `tested` holds the rows its lanes' triangles are marked for (0 in the copy of the kernel's
-// code that most blocks run, shade.cl: there the test is no code).
+// code that most blocks run, shade.cl: there the test is no code). index is the row's
+// number, a constant once the light loops unroll, for PC_BLIND_SPOT_ROW.
 #define blind_spot_tested(testable, index, tested) \
-    ((testable) && PC_BLIND_SPOT_ROW(index) && ((tested) & (1u << ((index) % 32))))
+    ((testable) && PC_BLIND_SPOT_ROW(index) && ((tested) & (1u << ((index) % BLIND_SPOT_BITS))))
 #else
 #define blind_spot_tested(testable, index, tested) 0
 #define point_light_tested point_light_at  // never called without PC_BLIND_SPOT
@@ -200,7 +205,6 @@ PC_INLINE IncidentLight directional_light_at(__constant const real *row, const i
 }
 #define directional_light_tested directional_light_at  // never called: not TESTABLE
 
-// index: the row's number, for PC_BLIND_SPOT_ROW (a constant once the light loops unroll)
 PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
                                        WideBlock *w) {
     return at_surface(point_light(row, s.p), s);

@@ -16,7 +16,7 @@
 // Outputs: planar layers of n floats a channel: beauty RGBA (premultiplied), the four terms
 // RGB, depth, normal, world position, ids (object, material); a layer that is not written gets
 // a placeholder buffer. The host binds every argument by its
-// name here (opencl.py reads the names from the built kernel): this signature is the one
+// name (opencl.py reads the names from the built kernel): SHADE_PARAMS below is the one
 // statement of the argument order.
 
 #include "hits.h"
@@ -56,17 +56,21 @@ PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, Pho
     return acc;
 }
 
-// The kernel's arguments, in its signature's order, for shade_block.
-#define SHADE_PARAMS                                                                     \
-    const int n, __global const float *hit_t, __global const int *hit_prim,                \
+// The kernel's arguments, in order: the one statement of them (the kernel's signature and
+// shade_block's), and SHADE_ARGS passes them on by name.
+#define SHADE_PARAMS                                                                       \
+    const int n, /* pixels */                                                              \
+        __global const float *hit_t, __global const int *hit_prim,                         \
         __global const float *hit_u, __global const float *hit_v,                          \
         __global const float *positions, __global const float *normals,                    \
         __global const int4 *triangles, __global const int *face_object,                   \
-        __global const uint *face_lights, __global const real *materials,                  \
-        __constant const real *lights, __constant const real *environment,                 \
-        __global const uint *visibility, __global float *out_beauty,                        \
-        __global float *out_diffuse, __global float *out_specular,                          \
-        __global float *out_ambient, __global float *out_emissive, __global float *out_depth, \
+        __global const uint *face_lights, /* PC_BLIND_SPOT: blind_spot.py's marks */       \
+        __global const real *materials, __constant const real *lights,                     \
+        __constant const real *environment, /* tables.py's E_* layout */                   \
+        __global const uint *visibility,    /* SHADOWS: words x n, else unused */          \
+        __global float *out_beauty, __global float *out_diffuse,                           \
+        __global float *out_specular, __global float *out_ambient,                         \
+        __global float *out_emissive, __global float *out_depth,                           \
         __global float *out_normal, __global float *out_position, __global float *out_id
 #define SHADE_ARGS                                                                         \
     n, hit_t, hit_prim, hit_u, hit_v, positions, normals, triangles, face_object,          \
@@ -145,20 +149,7 @@ __attribute__((noinline)) void shade_tested_block(SHADE_PARAMS, const int base,
 }
 #endif
 
-__kernel void shade(const int n,  // pixels
-                    __global const float *hit_t, __global const int *hit_prim,
-                    __global const float *hit_u, __global const float *hit_v,
-                    __global const float *positions, __global const float *normals,
-                    __global const int4 *triangles, __global const int *face_object,
-                    __global const uint *face_lights,  // PC_BLIND_SPOT: blind_spot.py's marks
-                    __global const real *materials, __constant const real *lights,
-                    __constant const real *environment,  // tables.py's E_* layout
-                    __global const uint *visibility,     // SHADOWS: words x n, else unused
-                    __global float *out_beauty, __global float *out_diffuse,
-                    __global float *out_specular, __global float *out_ambient,
-                    __global float *out_emissive, __global float *out_depth,
-                    __global float *out_normal, __global float *out_position,
-                    __global float *out_id) {
+__kernel void shade(SHADE_PARAMS) {
     const int base = get_global_id(0) * VW;
     if (base >= n)  // the grid is rounded up to whole work-groups
         return;

@@ -15,7 +15,9 @@ typedef struct {
 } Surface;
 
 // Where a block's float32 inputs are: the float64 paths (wide.h) read them again, in the few
-// blocks that need them, rather than keep the corners in registers through the light loop.
+// blocks that need them, rather than keep the corners in registers through the light loop
+// (but for the blind-spot test's copy of a block's code, which keeps a block's corners when
+// its lanes span several triangles: shade.cl).
 typedef struct {
     __global const float *positions, *normals;
     __global const int4 *triangles;

@@ -27,7 +27,7 @@ from .accuracy import (
     highlight_cutoff,
     max_shininess,
 )
-from .blind_spot import BlindSpot, blind_spot_faces
+from .blind_spot import BITS, BlindSpot, blind_spot_faces
 from .choices import PRECISIONS
 from .cores import cores, limited
 from .errors import OpenCLError
@@ -199,7 +199,7 @@ class KernelConfig:
                   for name in Layers.ALL if name != "beauty"]
         tested = "||".join(f"(i)=={row}" for row in self.blind_rows) or "0"
         wide = [f"-DPC_BLIND_SPOT={int(self.blind_spot)}", f"-DPC_BLIND_SPOT_ROW(i)=({tested})",
-                f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
+                f"-DBLIND_SPOT_BITS={BITS}", f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
                 f"-DPC_WIDE_SPECULAR={int(self.wide_specular)}",
                 f"-DUNIT_ROUNDOFF={FLOAT32_EPS!r}", f"-DBLIND_SPOT_SLOPE={BLIND_SPOT_SLOPE!r}",
                 f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}", f"-DNARROW_CONE={NARROW_CONE!r}",
