@@ -1,7 +1,7 @@
 """The cost of shadows against the number of lights, beside the primary trace of the same run.
 
     .venv/bin/python -m phongcast.bench.shadows [--quick] [--cpu] [-o DIR]
-    .venv/bin/python -m phongcast.bench.shadows --classes [--quick]
+    .venv/bin/python -m phongcast.bench.shadows --classes [--quick] [-o DIR]
 
 A bumpy sphere (a displaced icosphere: 81,920 triangles, about the Stanford bunny's 69,451, and
 1,310,720, the 1M-triangle mesh) above a floor, under 1, 4 and 16 lights of mixed kinds
@@ -27,9 +27,11 @@ cores each pass kept busy (about 1 with --cpu, up to 2 on two cores). `shade_s` 
 and with the visibility (SHADOWS=1), in wall time on PoCL's threads. --quick: a small image
 and meshes of 5,120 and 327,680 triangles, a few seconds. --cpu: both traces on one thread, in
 CPU seconds of the process, steadier than wall time on a machine shared with other work.
-Writes DIR/shadows.json (the rows printed) when -o is given. --classes instead splits one
-light's rays by the pixels they leave (the sphere or the floor, blocked or open) and prints each
-class's shadow time per ray beside its pixels' primary trace per pixel (`classes`).
+--classes instead splits one light's rays by the pixels they leave (the sphere or the floor,
+blocked or open) and prints each class's shadow time per ray beside its pixels' primary trace
+per pixel (`classes`; it needs the native packet tracer, whose masked trace times the
+primary rays). With -o, writes the rows printed to DIR/shadows.json (DIR/shadow_classes.json
+with --classes).
 """
 
 from __future__ import annotations
@@ -193,8 +195,9 @@ def classes(plan: ShadowPlan) -> list[dict]:
         inputs = shading_inputs(scene, geometry)
         slots = shadow_slots_of(scene, inputs)
         visibility = trace_shadows(tracer, hits, inputs, slots)
-        traced = (visibility.traced[0] & 1) != 0
-        open_ = traced & ((visibility.bits[0] & 1) != 0)
+        word, bit = Visibility.word_bit(slots[0])  # the one light's
+        traced = (visibility.traced[word] & bit) != 0
+        open_ = traced & ((visibility.bits[word] & bit) != 0)
         sphere = (hits.prim >= 0) & (hits.prim < len(mesh.faces))  # the mesh comes first
         floor = hits.prim >= len(mesh.faces)
         for name, where in (("sphere, blocked", sphere & traced & ~open_),
@@ -204,7 +207,7 @@ def classes(plan: ShadowPlan) -> list[dict]:
             count = int(np.count_nonzero(where))
             row = {"triangles": geometry.triangle_count, "class": name, "rays": count,
                    "shadow_ns_per_ray": None, "primary_ns_per_pixel": None}
-            if count:
+            if count and tracer.native is not None:  # the masked trace needs the shim
                 alone = HitBuffer(hits.width, hits.height, hits.t,
                                   np.where(where, hits.prim, -1).astype(np.int32), hits.u,
                                   hits.v)
@@ -264,19 +267,21 @@ def main(argv: list[str] | None = None) -> int:
                              "(sphere or floor, blocked or open), one thread, CPU time")
     args = parser.parse_args(argv)
     plan = QUICK if args.quick else FULL
+    flags = (" --quick" if args.quick else "") + (" --classes" if args.classes else
+                                                   " --cpu" if args.cpu else "")
     if args.classes:
-        print(class_table(classes(plan)))
-        return 0
-    rows = measure(plan, args.cpu)
-    print(table(rows))
+        rows = classes(plan)
+        print(class_table(rows))
+    else:
+        rows = measure(plan, args.cpu)
+        print(table(rows))
     if args.output is not None:
         args.output.mkdir(parents=True, exist_ok=True)
-        doc = {"command": "python -m phongcast.bench.shadows" + (" --quick" if args.quick
-                                                                 else "")
-               + (" --cpu" if args.cpu else ""),
-               "quick": args.quick, "rows": rows}
-        (args.output / "shadows.json").write_text(json.dumps(doc, indent=1) + "\n")
-        print(f"wrote {args.output / 'shadows.json'}", file=sys.stderr)
+        name = "shadow_classes.json" if args.classes else "shadows.json"
+        doc = {"command": "python -m phongcast.bench.shadows" + flags, "quick": args.quick,
+               "rows": rows}
+        (args.output / name).write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"wrote {args.output / name}", file=sys.stderr)
     return 0
 
 

@@ -105,8 +105,9 @@ def test_narrow_spot_cones(inner, outer):
 
 def test_the_program_follows_the_scene():
     """The float64 parts are compiled in only where the scene asks: no specular path at
-    shininess up to the threshold, no blind-spot test without point or spot lights, and
-    neither in fast (specular) or accurate (both)."""
+    shininess up to the threshold, no blind-spot test without point or spot lights, no
+    narrow-cone path without a spot narrower than 1 / NARROW_CONE, and neither in fast
+    (specular) or accurate (none of them)."""
     def config(shininess, lights, precision="auto"):
         return KernelConfig.for_inputs(trace_scene(scene(shininess, lights, size=4)).inputs,
                                        precision)
@@ -117,6 +118,10 @@ def test_the_program_follows_the_scene():
     assert config((1.0, 1.0), LIGHTS).blind_spot
     assert config((1.0, 1.0), LIGHTS, "fast").blind_spot
     assert not config((100.0, 1.0), LIGHTS, "fast").wide_specular
+    assert not config((1.0, 1.0), LIGHTS, "fast").narrow_cone  # its spot: 1 / width about 8
+    narrow = (Light(kind="spot", position=(0.2, 1.5, 0.6), direction=(-0.1, -1.0, -0.3),
+                    inner_angle=4.9, outer_angle=5.0),)
+    assert config((1.0, 1.0), narrow, "fast").narrow_cone
     accurate = config((100.0, 1.0), LIGHTS, "accurate")
     assert not (accurate.blind_spot or accurate.narrow_cone or accurate.wide_specular)
 

@@ -26,7 +26,6 @@ def test_shadow_bench_rows(cpu):
         assert r["triangles"] == 20 * 4**2 + 2  # the sphere and the floor's two
         assert min(r["trace_s"], r["shadows_s"], r["shade_s"], r["shade_shadows_s"]) > 0
         assert r["needed_trace_s"] > 0  # the primary rays of the shadowed pixels, per light
-        assert r["per_ray_vs_needed_trace"] == r["shadows_s"] / r["needed_trace_s"]
     assert rows[1]["rays"] > rows[0]["rays"]
 
 

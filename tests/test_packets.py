@@ -184,6 +184,9 @@ def test_a_masked_trace_traces_just_the_masked_pixels(scene_file):
         a, b = getattr(masked, name), getattr(whole, name)
         assert np.array_equal(a[chosen].view(np.uint32), b[chosen].view(np.uint32))
     assert np.all(masked.prim[~chosen] == -7) and np.all(np.isinf(masked.t[~chosen]))
+    for bad in (words.astype(np.int64), words[:-1], words.reshape(frame.height, -1)):
+        with pytest.raises(ValueError, match="mask"):  # the shim would read past them
+            tracer.packets.trace(tracer.native, frame, out, 1, mask=(bad, 4))
 
 
 def test_native_occlusion_equals_embreex_and_builds_no_embreex_scene(scene_file):

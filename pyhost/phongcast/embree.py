@@ -284,6 +284,12 @@ class PacketTracer:
         width, height = frame.width, frame.height
         camera = ShimCamera.of(frame)
         pointers = tuple(a.ctypes.data for a in out)
+        if mask is not None:  # the shim reads one uint32 a pixel: anything else overruns it
+            words = mask[0]
+            if (words.dtype != np.uint32 or words.shape != (width * height,)
+                    or not words.flags.c_contiguous):
+                raise ValueError(f"mask: {width * height} C-contiguous uint32 words, got "
+                                 f"{words.dtype} {words.shape}")
         words, bits = (None, 0) if mask is None else (mask[0].ctypes.data, mask[1])
 
         def work(counter: int) -> int:
