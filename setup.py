@@ -1,9 +1,10 @@
-"""The optional native part of phongcast: pyhost/phongcast/embree_packets.c, built as a plain
-shared library next to the package (no Python.h, no PyInit_: phongcast.embree loads it with
-ctypes). The compiler is `zig cc` from the ziglang build requirement (pyproject.toml), which
-pip installs into its isolated build environment only: the build needs no system compiler and
-the installed environment holds none. The extension is optional: where it fails to build, pip
-says so and the install goes on, and phongcast traces with embreex's loop (one warning).
+"""The optional native part of phongcast: pyhost/phongcast/embree_packets.c (with refine.c and
+blind_spot.c), built as a plain shared library next to the package (no Python.h, no PyInit_:
+phongcast.embree loads it with ctypes). The compiler is `zig cc` from the ziglang build
+requirement (pyproject.toml), which pip installs into its isolated build environment only: the
+build needs no system compiler and the installed environment holds none. The extension is
+optional: where it fails to build, pip says so and the install goes on, and phongcast traces
+with embreex's loop (one warning).
 Everything else about the package is in pyproject.toml."""
 
 import os
@@ -33,6 +34,7 @@ class ZigBuildExt(build_ext):
 
 
 setup(ext_modules=[Extension("phongcast._embree_packets", ["pyhost/phongcast/embree_packets.c",
-                                                         "pyhost/phongcast/refine.c"],
+                                                         "pyhost/phongcast/refine.c",
+                                                         "pyhost/phongcast/blind_spot.c"],
                              optional=True)],
       cmdclass={"build_ext": ZigBuildExt})

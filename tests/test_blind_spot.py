@@ -6,7 +6,6 @@ float64 reference."""
 from __future__ import annotations
 
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import trace_scene
-from phongcast import Camera, Light, Material, Scene, SceneObject, blind_spot
+from phongcast import Camera, Light, Material, Scene, SceneObject, blind_spot, embree
 from phongcast.accuracy import (
     BLIND_SPOT_SLOPE,
     FLOAT32_EPS,
@@ -23,9 +22,11 @@ from phongcast.accuracy import (
     contract_floor,
     tolerance,
 )
-from phongcast.blind_spot import Corners, blind_spot_rows
+from phongcast.blind_spot import blind_light, blind_spot_faces, blind_spot_rows, mark
+from phongcast.geometry import build_geometry
 from phongcast.layers import Layers
 from phongcast.opencl import KernelConfig
+from phongcast.tables import L_POSITION, shading_inputs
 
 LAYERS = ("beauty", *Layers.TERMS)
 TILT = (27.0, 0.0, 13.0)  # no axis along the plane's normal
@@ -109,8 +110,9 @@ def test_what_keeps_the_test():
 
 
 def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
-    """The rule does not look at meshes above LARGEST triangles: the test stays, every
-    triangle marked (every block runs the tested copy of the code), and the image is right."""
+    """The rule does not look at scenes above LARGEST triangles x point and spot lights: the
+    test stays, every triangle marked (every block runs the tested copy of the code), and the
+    image is right."""
     light = Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0)
     traced = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0)))
     inputs = traced.inputs
@@ -118,6 +120,24 @@ def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
     monkeypatch.setattr(blind_spot, "LARGEST", len(inputs.geometry.faces) - 1)
     assert blind_spot_rows(inputs) == (0,)
     assert (blind_spot.blind_spot_faces(inputs).faces[1:] == 1).all()
+    check(traced)
+
+
+def test_without_the_native_library_every_triangle_is_marked(monkeypatch):
+    """Where the packet tracer's library is unavailable (embreex's loop traces), the rule is
+    not run: every triangle is marked for every point and spot light (a directional light,
+    row 0, never), and the image is right."""
+    lights = (Light(kind="directional", direction=(0.0, -1.0, 0.0)),
+              Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0),
+              Light(kind="spot", position=(1.0, 3.5, 0.5), direction=(0.0, -1.0, 0.0),
+                    inner_angle=15.0, outer_angle=35.0, intensity=6.0))
+    traced = trace_scene(plane_scene(lights, (0.0, 0.0, 0.0)))
+    assert blind_spot_rows(traced.inputs) == ()  # the native rule: clear of both
+    monkeypatch.setattr(blind_spot, "packet_tracer", lambda: None)
+    marks = blind_spot_faces(traced.inputs)
+    assert marks.rows == (1, 2)
+    assert marks.faces[0] == 0 and (marks.faces[1:] == 0b110).all()
+    assert KernelConfig.for_inputs(traced.inputs, "fast", blind=marks).blind_rows == (1, 2)
     check(traced)
 
 
@@ -138,15 +158,24 @@ def fires(corners: np.ndarray, normals: np.ndarray, light: np.ndarray, weights: 
     return ((slack > BLIND_SPOT_SLOPE * d) | (slack > GRAZING_SLOPE * h)).any(axis=1)
 
 
+def native_shim():
+    tracer = embree.packet_tracer()
+    assert tracer is not None  # else nothing would be looked at
+    return tracer.shim
+
+
+WEIGHTS = np.array([(1 - a - b, a, b) for a in np.linspace(0, 1, 21)
+                    for b in np.linspace(0, 1, 21) if a + b <= 1])
+
+
 def test_marked_triangles_hold_every_point_that_can_fire():
-    """The per-triangle rule (blind_spot.Corners) against the test itself, sampled: curved
+    """The per-triangle rule (blind_spot.c) against the test itself, sampled: curved
     triangles (vertex normals apart, of any length) whose planes pass at heights from 0 to 30
     from a light, near it and far; every triangle on which some sampled point fires is
     marked, and the rule is no blanket (most triangles far from the light are unmarked)."""
     rng = np.random.default_rng(15)
     count = 2000
-    steps = np.linspace(0, 1, 21)
-    weights = np.array([(1 - a - b, a, b) for a in steps for b in steps if a + b <= 1])
+    shim = native_shim()
     for light in (np.array([0.3, -0.2, 0.5]), np.array([-7.0, 4.0, -12.0])):
         for height in (0.0, 1e-6, 1e-3, 0.05, 0.3, 1.0, 30.0):
             axis = rng.normal(size=(count, 3))
@@ -160,17 +189,61 @@ def test_marked_triangles_hold_every_point_that_can_fire():
                        + offsets[..., 1:] * other[:, None]).astype(np.float32)
             normals = ((axis[:, None] + rng.normal(0, 0.2, (count, 3, 3)))
                        * rng.uniform(0.5, 2.0, (count, 3, 1))).astype(np.float32)
-            inputs = SimpleNamespace(geometry=SimpleNamespace(
-                positions=corners.reshape(-1, 3), normals=normals.reshape(-1, 3),
-                faces=np.arange(3 * count).reshape(count, 3)))
-            marked = Corners(inputs, 0).marked(light)
+            marked = mark(shim, corners.reshape(-1, 3), normals.reshape(-1, 3),
+                          np.arange(3 * count).reshape(count, 3), [blind_light(light, 1)]) != 0
             hits = fires(corners.astype(np.float64), normals.astype(np.float64),
-                         np.float32(light).astype(np.float64), weights)
+                         np.float32(light).astype(np.float64), WEIGHTS)
             assert not (hits & ~marked).any(), f"{light} {height}: unmarked triangles fire"
             if height <= 1e-3:
                 assert hits.mean() > 0.5  # the sampling finds the blind spot
             if height == 30.0:
                 assert marked.mean() < 0.2
+
+
+SHAPES = (SceneObject(shape="sphere", shape_params={"radius": 1.0, "subdivisions": 3},
+                      material="m", translate=(0.4, -0.3, 0.2)),
+          SceneObject(shape="torus", shape_params={"major_radius": 1.5, "minor_radius": 0.4},
+                      material="m", rotate=(20.0, 0.0, 35.0), translate=(3.0, 0.5, -1.0)),
+          SceneObject(shape="box", shape_params={"extents": (1.0, 2.0, 0.5)}, material="m",
+                      rotate=(10.0, 30.0, 0.0), translate=(-2.5, 0.0, 1.0)))
+
+
+def test_marks_hold_every_point_that_can_fire_on_shapes():
+    """blind_spot_faces on a bind's own inputs (camera-relative, as the kernel reads them): a
+    smooth sphere and torus and a flat box (tilted: no axis along a face's normal), with
+    point and spot lights on a sphere's vertex, in a torus triangle, just off the box, near
+    and far; every triangle on which a sampled point fires is marked for that light, on one
+    thread or two, and a far light leaves most triangles clear."""
+    base = plane_scene((), objects=SHAPES)
+    g = build_geometry(base)
+    world = g.positions.astype(np.float64) + np.asarray(g.eye)
+    sphere = world[g.faces[g.face_object == 1][5, 0]]
+    torus = world[g.faces[g.face_object == 2][7]].mean(axis=0)
+    box = world[g.faces[g.face_object == 3][0]].mean(axis=0)
+    far = np.array([-7.0, 20.0, 12.0])
+    lights = (Light(kind="point", position=tuple(sphere), intensity=1.0),
+              Light(kind="point", position=tuple(torus), intensity=1.0),
+              Light(kind="spot", position=tuple(box + 1e-4), direction=(0.0, -1.0, 0.0),
+                    intensity=1.0),
+              Light(kind="point", position=(0.4, 1.0, 0.2), intensity=1.0),
+              Light(kind="point", position=tuple(far), intensity=1.0))
+    inputs = shading_inputs(plane_scene(lights, objects=SHAPES), g)
+    marks = blind_spot_faces(inputs).faces[1:]
+    corners = g.positions[g.faces].astype(np.float64)
+    normals = g.normals[g.faces].astype(np.float64)
+    for row, position in enumerate(inputs.lights.rows[:, L_POSITION:L_POSITION + 3]):
+        marked = (marks & (1 << row)) != 0
+        hits = fires(corners, normals, np.float32(position).astype(np.float64), WEIGHTS)
+        assert not (hits & ~marked).any(), f"light {row}: unmarked triangles fire"
+        if np.allclose(position + g.eye, far):
+            assert marked.mean() < 0.2
+        else:
+            assert hits.any()  # the sampling finds the blind spot
+    for threads in (1, 2):
+        at = [blind_light(inputs.lights.rows[i, L_POSITION:L_POSITION + 3], 1 << i)
+              for i in range(len(lights))]
+        np.testing.assert_array_equal(mark(native_shim(), g.positions, g.normals, g.faces, at,
+                                           threads), marks)
 
 
 @settings(max_examples=20, deadline=None, derandomize=True, database=None,

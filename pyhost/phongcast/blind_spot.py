@@ -26,27 +26,68 @@ corners' D and the edges' means. So:
     less its radius.
 Each with 1% to spare for float32's rounding of h, d and p. Walls, floors and boxes away
 from the lights are clear of them; on a smooth mesh, the triangles near each light's
-terminator (or near the light) are marked. A mesh of more than LARGEST triangles is not
-looked at: every triangle is marked for every point and spot light.
+terminator (or near the light) are marked.
+
+The rule runs in C, blind_spot.c in the packet tracer's native library (float64, in the order
+of operations above; ranges of triangles on every core): 13-29 ns a triangle and light on one
+core. Where that library is unavailable (embreex's loop traces: PacketWarning, or
+PHONGCAST_PACKETS=0), nothing is looked at: every triangle is marked for every point and
+spot light, and every block runs the test (correct, only slower in the kernel). So is a scene
+of more than LARGEST triangles x point and spot lights (the rule would cost more than ~10 ms).
 """
 
 from __future__ import annotations
 
+import ctypes
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .accuracy import BLIND_SPOT_SLOPE, FLOAT32_EPS, GRAZING_SLOPE
+from .cores import cores
+from .embree import packet_tracer, run_threads
 from .tables import L_POSITION, ShadingInputs
 
-CHUNK = 1 << 16  # triangles at a time: the corners in float64 are 72 bytes a triangle
 SPARE = 1.01  # the margin for float32's rounding of h, d and p
-# Above this many triangles every triangle is marked without looking: the rule costs about
-# 0.1 us a triangle and light on the host at every bind.
-LARGEST = 1 << 18
+# Above this many triangles x point and spot lights every triangle is marked without looking:
+# the rule costs 13-29 ns a triangle and light on one core at every bind, so about 10 ms on
+# two cores here (bench/marks.py; docs/lighting.md has the figures)
+LARGEST = 1 << 20
 BITS = 32  # light-table row r is bit r % BITS of a triangle's word (kernels/lights_at.h)
-# Bernstein coefficients of a quadratic in barycentric weights: pairs (i, j), i <= j
-PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+# below this many triangles a bind marks on one thread: a thread's start costs more
+THREADED = 1 << 14
+
+
+class BlindLight(ctypes.Structure):
+    """struct pc_blind_light of blind_spot.c: a light's position (float32's value), its size
+    SPARE |L| (the light's part of D / u), the distance `near` below which it can be in the
+    near case, and its bits."""
+
+    _fields_ = [("position", ctypes.c_double * 3), ("size", ctypes.c_double),
+                ("near", ctypes.c_double), ("bits", ctypes.c_uint)]
+
+
+class BlindRule(ctypes.Structure):
+    """struct pc_blind_rule of blind_spot.c: 1 / B, 1 / G and the corners' 4 SPARE."""
+
+    _fields_ = [(name, ctypes.c_double)
+                for name in ("inv_slope_d", "inv_slope_h", "corner_scale")]
+
+
+SLOPE_D, SLOPE_H = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS  # 16 and 64
+# powers of two: x * (1 / B) is x / B exactly
+RULE = BlindRule(1 / SLOPE_D, 1 / SLOPE_H, 4 * SPARE)
+
+
+def blind_light(position: np.ndarray, bits: int) -> BlindLight:
+    """The light at `position` (the kernel has it in float32) as blind_spot.c sees it: D / u =
+    4 |p| + |L| spared, and the near case only at d < 5 |L| / (B - 4 sqrt(3)) (the module's
+    docstring)."""
+    light = np.asarray(position, np.float64).astype(np.float32).astype(np.float64)
+    size = SPARE * float(np.abs(light).sum())
+    return BlindLight((ctypes.c_double * 3)(*light), size,
+                      5 * size / (SLOPE_D - 4 * math.sqrt(3)), bits)
 
 
 @dataclass(frozen=True)
@@ -66,76 +107,42 @@ def blind_spot_faces(inputs: ShadingInputs) -> BlindSpot:
     faces = np.zeros(len(g.faces) + 1, np.uint32)
     if not positional or not len(g.faces):
         return BlindSpot((), faces)
-    if len(g.faces) > LARGEST:
-        faces[1:] = np.bitwise_or.reduce([np.uint32(1 << (i % BITS)) for i in positional])
+    every = int(np.bitwise_or.reduce([1 << (i % BITS) for i in positional]))
+    tracer = packet_tracer()
+    if len(g.faces) * len(positional) > LARGEST or tracer is None:
+        faces[1:] = every
         return BlindSpot(positional, faces)
-    rows = []
-    for start in range(0, len(g.faces), CHUNK):
-        chunk = Corners(inputs, start)
-        for i in positional:
-            marked = chunk.marked(lights.rows[i, L_POSITION:L_POSITION + 3])
-            faces[1 + start:1 + start + len(marked)] |= np.where(
-                marked, np.uint32(1 << (i % BITS)), np.uint32(0))
-            if marked.any() and i not in rows:
-                rows.append(i)
-    return BlindSpot(tuple(sorted(rows)), faces)
+    lights_at = [blind_light(lights.rows[i, L_POSITION:L_POSITION + 3], 1 << (i % BITS))
+                 for i in positional]
+    faces[1:] = mark(tracer.shim, g.positions, g.normals, g.faces, lights_at)
+    # (rows r and r + 32 share a bit: either marked, both get the test)
+    found = int(np.bitwise_or.reduce(faces))
+    return BlindSpot(tuple(i for i in positional if found & (1 << (i % BITS))), faces)
+
+
+def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: np.ndarray,
+         lights: list[BlindLight], threads: int | None = None) -> np.ndarray:
+    """(F,) uint32: for each triangle (faces (F, 3) into positions and vertex normals (V, 3)
+    float32), the OR of the bits of the lights whose test can fire on it, by blind_spot.c on
+    `threads` threads (every core by default) taking a range of triangles each."""
+    positions = np.ascontiguousarray(positions, dtype=np.float32)
+    normals = np.ascontiguousarray(normals, dtype=np.float32)
+    faces = np.ascontiguousarray(faces, dtype=np.int32)
+    table = (BlindLight * len(lights))(*lights)
+    count = len(faces)
+    out = np.empty(count, np.uint32)
+    threads = max(1, min(threads or cores(), -(-count // THREADED)))
+    bounds = [count * i // threads for i in range(threads + 1)]
+
+    def work(i: int) -> None:
+        shim.pc_blind_spot_marks(positions.ctypes.data, normals.ctypes.data, faces.ctypes.data,
+                                 bounds[i], bounds[i + 1], table, len(lights),
+                                 ctypes.byref(RULE), out.ctypes.data)
+
+    run_threads(work, threads)
+    return out
 
 
 def blind_spot_rows(inputs: ShadingInputs) -> tuple[int, ...]:
     """The rows of the light table (point and spot lights) whose blind-spot test can fire."""
     return blind_spot_faces(inputs).rows
-
-
-class Corners:
-    """A chunk of triangles in float64, with what the rule needs of them whatever the light;
-    arrays of the chunk's length, corner by corner (a reduction over a short last axis is
-    slow in NumPy)."""
-
-    def __init__(self, inputs: ShadingInputs, start: int) -> None:
-        g = inputs.geometry
-        faces = g.faces[start:start + CHUNK]
-        # (3 xyz, 3 corners, f), contiguous: NumPy is slow on strided arrays
-        p = np.ascontiguousarray(g.positions[faces].astype(np.float64).transpose(2, 1, 0))
-        self.n = np.ascontiguousarray(g.normals[faces].astype(np.float64).transpose(2, 1, 0))
-        # 1 / max_i |n_i|: |h| >= |g| / max |n_i| (0 where every normal is 0: marked)
-        longest = np.sqrt((self.n ** 2).sum(axis=0)).max(axis=0)
-        self.inv_m = np.divide(1.0, longest, out=np.zeros_like(longest), where=longest > 0)
-        self.n_dot_p = np.array([[self.n[0, i] * p[0, j] + self.n[1, i] * p[1, j]
-                                  + self.n[2, i] * p[2, j] for j in range(3)]
-                                 for i in range(3)])  # n_i.p_j, (3, 3, f)
-        self.corner = 4 * SPARE * np.abs(p).sum(axis=0)  # the corners' part of D / u, spared
-        self.largest = self.corner.max(axis=0)
-        self.centroid = p.mean(axis=1)  # (3, f)
-        self.radius = np.sqrt(((p - self.centroid[:, None]) ** 2).sum(axis=0)).max(axis=0)
-
-    def marked(self, position: np.ndarray) -> np.ndarray:
-        """(f,) bool: the triangles on which the test can fire for a light at `position`.
-        Decided first with the corners' largest D (one bound a triangle), then, for the
-        triangles that leaves undecided, with D's blend over the triangle."""
-        light = position.astype(np.float32).astype(np.float64)  # as the kernel has it
-        light_size = SPARE * float(np.abs(light).sum())
-        n_dot_l = self.n[0] * light[0] + self.n[1] * light[1] + self.n[2] * light[2]
-        big = n_dot_l[:, None] - self.n_dot_p  # G_ij = n_i.(L - p_j)
-        g = np.stack([0.5 * (big[i, j] + big[j, i]) for i, j in PAIRS]) * self.inv_m
-        low, high = g.min(axis=0), g.max(axis=0)
-        lowest = np.where(low > 0, low, np.where(high < 0, -high, 0.0))  # |h| at least
-        slope_d, slope_h = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS
-        near = 5 * light_size / (slope_d - 4 * np.sqrt(3))  # d below it: the first case
-        largest = self.largest + light_size
-        clear = (lowest > largest / slope_h) & ((lowest > largest / slope_d) | (lowest >= near))
-        rest = np.flatnonzero(~clear)
-        if len(rest):
-            g = g[:, rest]
-            corner = self.corner[:, rest] + light_size
-            slack = np.stack([0.5 * (corner[i] + corner[j]) for i, j in PAIRS])
-
-            def above(slope: float) -> np.ndarray:  # |h| > D / (slope u) on the triangle
-                return ((g - slack / slope).min(axis=0) > 0) | ((-g - slack / slope).min(axis=0)
-                                                                 > 0)
-
-            to_centroid = np.sqrt(((light[:, None] - self.centroid[:, rest]) ** 2).sum(axis=0))
-            nearest = np.maximum(lowest[rest], to_centroid - self.radius[rest])  # d at least
-            clear_d = (above(slope_d) | (nearest >= near)
-                       | (nearest >= slack.max(axis=0) / slope_d))
-            clear[rest] = above(slope_h) & clear_d
-        return ~clear

@@ -14,9 +14,9 @@ the very libembree4 that embreex ships (found in embreex's own package folder):
   rays aimed by the shim itself from the hit buffer at the lights (the rule of shadows.py),
   on every thread; `PacketTracer.occluded`: occlusion rays given as arrays, 16 at a time
   (what the self-check compares with embreex, by the packet code shadow rays use). The
-  same library holds refine.c (refine.py). The shim gets rtcIntersect16 and rtcOccluded16 as
-  function pointers, so it neither links against libembree4 nor cares about its hashed file
-  name.
+  same library holds refine.c (refine.py) and blind_spot.c (blind_spot.py). The shim gets
+  rtcIntersect16 and rtcOccluded16 as function pointers, so it neither links against
+  libembree4 nor cares about its hashed file name.
 
 `packet_tracer()` finds the library, checks its version, loads the shim, probes the packet
 layout and compares 1000 rays (and as many occlusion rays) against embreex's own loop and its
@@ -44,7 +44,7 @@ from .buffers import aligned_empty
 from .camera import CameraFrame
 
 SHIM_NAME = "_embree_packets"
-ABI_VERSION = 6  # PC_ABI_VERSION of embree_packets.c
+ABI_VERSION = 7  # PC_ABI_VERSION of embree_packets.c
 PACKET_WORDS = 32  # PC_WORDS of embree_packets.c: 32-bit words a lane in its packet buffer
 ENVIRONMENT = "PHONGCAST_PACKETS"  # "0": embreex's loop, no native code loaded
 
@@ -255,6 +255,9 @@ def load_shim(path: Path) -> ctypes.CDLL:
     shim.pc_refine_scratch.argtypes = [i]
     shim.pc_face_normals.restype = None
     shim.pc_face_normals.argtypes = [p, p, ctypes.c_long, ctypes.c_long, p]
+    # blind_spot.c, in the same library
+    shim.pc_blind_spot_marks.restype = None
+    shim.pc_blind_spot_marks.argtypes = [p, p, p, ctypes.c_long, ctypes.c_long, p, i, p, p]
     if (shim.pc_abi_version(), shim.pc_packet_words()) != (ABI_VERSION, PACKET_WORDS):
         raise NativeUnavailable(f"{path.name} has another interface than this module")
     return shim

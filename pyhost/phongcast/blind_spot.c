@@ -1,0 +1,174 @@
+/* blind_spot.c: which triangles fast mode's blind-spot test can fire on, for which point and
+ * spot lights, for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
+ * explains it). Built into the same library as embree_packets.c (it needs nothing of Embree)
+ * and called through ctypes, which releases the GIL: Python threads mark ranges of triangles
+ * side by side. In float64, in the order of operations the derivation writes them; no libc.
+ */
+
+/* A point or spot light as the rule sees it (blind_spot.py computes the light's part):
+ * its position (float32's value, in float64), size = SPARE |L|, near = 5 size / (B - 4 sqrt 3)
+ * (d at least near cannot be in the near case), and its bits in a triangle's word. */
+struct pc_blind_light {
+    double position[3];
+    double size;
+    double near;
+    unsigned bits;
+};
+
+/* The slopes as reciprocals: 1 / B (B = BLIND_SPOT_SLOPE / u) and 1 / G (G = GRAZING_SLOPE /
+ * u), powers of two, so that x * (1 / B) is x / B exactly; and 4 SPARE. */
+struct pc_blind_rule {
+    double inv_slope_d;
+    double inv_slope_h;
+    double corner_scale;
+};
+
+/* Plain minimum and maximum (minsd, maxsd), which may drop a NaN: a triangle or light with a
+ * coordinate that is not finite is marked before any of them runs, and from finite float32
+ * corners, normals and light nothing below overflows (|g| < 1e124), so no NaN arises. */
+static double low_of(double a, double b) { return a < b ? a : b; }
+
+static double high_of(double a, double b) { return a > b ? a : b; }
+
+static double abs_of(double x) { return __builtin_fabs(x); }
+
+/* Bernstein coefficients of a quadratic in barycentric weights: the pairs (i, j), i <= j */
+static const int PAIR_I[6] = {0, 1, 2, 0, 0, 1};
+static const int PAIR_J[6] = {0, 1, 2, 1, 2, 2};
+
+/* What the rule needs of a triangle whatever the light: n_i.p_j, 1 / max |n_i| (0 where every
+ * normal is 0), the corners' part of D / u (4 |p_j|, spared) and its largest; the corners, for
+ * the centroid and the radius about it, which only a triangle left undecided needs (centred
+ * set once they are computed); finite: whether every coordinate is. */
+struct corners {
+    double p[3][3]; /* p[j][c]: corner j */
+    double n[3][3]; /* n[i][c]: vertex normal i */
+    double n_dot_p[3][3];
+    double inv_m;
+    double corner[3];
+    double largest;
+    int finite;
+    int centred;
+    double centroid[3];
+    double radius;
+};
+
+static void load_corners(const float* positions, const float* normals, const int* face,
+                         double corner_scale, struct corners* k) {
+    double longest = 0.0, zero = 0.0;
+    int i, j, c;
+    for (j = 0; j < 3; j++) {
+        for (c = 0; c < 3; c++) {
+            k->p[j][c] = positions[3 * (long)face[j] + c];
+            k->n[j][c] = normals[3 * (long)face[j] + c];
+            /* x - x is NaN where x is not finite */
+            zero += (k->p[j][c] - k->p[j][c]) + (k->n[j][c] - k->n[j][c]);
+        }
+    }
+    k->finite = zero == 0;
+    /* max_i |n_i| as the square root of the largest square: sqrt rounds monotonically */
+    for (i = 0; i < 3; i++) {
+        longest = high_of(longest, k->n[i][0] * k->n[i][0] + k->n[i][1] * k->n[i][1] +
+                                       k->n[i][2] * k->n[i][2]);
+        for (j = 0; j < 3; j++)
+            k->n_dot_p[i][j] = k->n[i][0] * k->p[j][0] + k->n[i][1] * k->p[j][1] +
+                               k->n[i][2] * k->p[j][2];
+    }
+    longest = __builtin_sqrt(longest);
+    k->inv_m = longest > 0 ? 1.0 / longest : 0.0;
+    k->largest = 0.0;
+    for (j = 0; j < 3; j++) {
+        k->corner[j] = corner_scale *
+                       (abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]));
+        k->largest = high_of(k->largest, k->corner[j]);
+    }
+    k->centred = 0;
+}
+
+static void centre(struct corners* k) {
+    double radius = 0.0;
+    int j, c;
+    for (c = 0; c < 3; c++) k->centroid[c] = (k->p[0][c] + k->p[1][c] + k->p[2][c]) / 3;
+    for (j = 0; j < 3; j++) {
+        double e0 = k->p[j][0] - k->centroid[0], e1 = k->p[j][1] - k->centroid[1],
+               e2 = k->p[j][2] - k->centroid[2];
+        radius = high_of(radius, e0 * e0 + e1 * e1 + e2 * e2);
+    }
+    k->radius = __builtin_sqrt(radius);
+    k->centred = 1;
+}
+
+/* Whether every coefficient of sign g - slack / slope is positive: |h| > D / (slope u) on the
+ * whole triangle, on the side `sign` says. */
+static int above(const double g[6], const double slack[6], double inv_slope, double sign) {
+    double least = sign * g[0] - slack[0] * inv_slope;
+    int k;
+    for (k = 1; k < 6; k++) least = low_of(least, sign * g[k] - slack[k] * inv_slope);
+    return least > 0;
+}
+
+/* Whether the test can fire on the triangle for the light: first with the corners' largest D
+ * (one bound a triangle), then, where that leaves it undecided, with D's blend over the
+ * triangle. */
+static int marked(struct corners* k, const struct pc_blind_light* light,
+                  const struct pc_blind_rule* rule) {
+    const double* at = light->position;
+    double n_dot_l[3], g[6], low, high, lowest, largest;
+    double slack[6], widest, to_centroid, nearest, t0, t1, t2;
+    int i, c, clear_d;
+    if (!k->finite || light->size - light->size != 0) return 1;
+    for (i = 0; i < 3; i++)
+        n_dot_l[i] = k->n[i][0] * at[0] + k->n[i][1] * at[1] + k->n[i][2] * at[2];
+    /* g's coefficients: (G_ij + G_ji) / 2 / max |n_i|, G_ij = n_i.(L - p_j) */
+    for (c = 0; c < 6; c++) {
+        int a = PAIR_I[c], b = PAIR_J[c];
+        g[c] = 0.5 * ((n_dot_l[a] - k->n_dot_p[a][b]) + (n_dot_l[b] - k->n_dot_p[b][a])) *
+               k->inv_m;
+    }
+    low = high = g[0];
+    for (c = 1; c < 6; c++) {
+        low = low_of(low, g[c]);
+        high = high_of(high, g[c]);
+    }
+    lowest = low > 0 ? low : (high < 0 ? -high : 0.0); /* |h| at least */
+    largest = k->largest + light->size;
+    if (lowest > largest * rule->inv_slope_h &&
+        (lowest > largest * rule->inv_slope_d || lowest >= light->near))
+        return 0;
+    widest = 0.0;
+    for (c = 0; c < 6; c++) {
+        slack[c] = 0.5 * ((k->corner[PAIR_I[c]] + light->size) +
+                          (k->corner[PAIR_J[c]] + light->size));
+        widest = high_of(widest, slack[c]);
+    }
+    if (!(above(g, slack, rule->inv_slope_h, 1.0) || above(g, slack, rule->inv_slope_h, -1.0)))
+        return 1;
+    if (!k->centred) centre(k);
+    t0 = at[0] - k->centroid[0];
+    t1 = at[1] - k->centroid[1];
+    t2 = at[2] - k->centroid[2];
+    to_centroid = __builtin_sqrt(t0 * t0 + t1 * t1 + t2 * t2);
+    nearest = high_of(lowest, to_centroid - k->radius); /* d at least */
+    clear_d = above(g, slack, rule->inv_slope_d, 1.0) ||
+              above(g, slack, rule->inv_slope_d, -1.0) || nearest >= light->near ||
+              nearest >= widest * rule->inv_slope_d;
+    return !clear_d;
+}
+
+/* For each triangle f of [first, last) (faces: vertex indices into positions and normals,
+ * each n x 3 row-major float32), out[f] = the OR of the bits of the `count` lights whose test
+ * can fire on it. */
+void pc_blind_spot_marks(const float* positions, const float* normals, const int* faces,
+                         long first, long last, const struct pc_blind_light* lights, int count,
+                         const struct pc_blind_rule* rule, unsigned* out) {
+    long f;
+    int l;
+    for (f = first; f < last; f++) {
+        struct corners k;
+        unsigned word = 0;
+        load_corners(positions, normals, faces + 3 * f, rule->corner_scale, &k);
+        for (l = 0; l < count; l++)
+            if (marked(&k, lights + l, rule)) word |= lights[l].bits;
+        out[f] = word;
+    }
+}
