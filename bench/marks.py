@@ -14,13 +14,11 @@ and spot). --quick: default.toml and a 20,480-triangle bumpy sphere, 3 repeats.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 from collections.abc import Callable
 
 import numpy as np
-from phongcast.bench.run import SCENES
+from phongcast.bench.run import SCENES, median_seconds
 from phongcast.bench.shadows import bumpy_sphere, shadow_scene
 from phongcast.bench.workloads import covering_scene
 
@@ -42,28 +40,21 @@ def scenes(quick: bool) -> dict[str, Callable[[], Scene]]:
             "bumpy sphere, 16 lights": lambda: shadow_scene(bumpy_sphere(8), 16, (64, 48))}
 
 
-def median_ms(fn: Callable[[], object], repeats: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
-
-
 def measure(inputs: ShadingInputs, repeats: int) -> dict:
     positional = [i for i, kind in enumerate(inputs.lights.kinds) if kind != "directional"]
     g = inputs.geometry
     lights = [blind_spot.blind_light(inputs.lights.rows[i, L_POSITION:L_POSITION + 3], 1 << k)
               for k, i in enumerate(positional)]
     shim = packet_tracer().shim
-    one = median_ms(lambda: blind_spot.mark(shim, g.positions, g.normals, g.faces, lights, 1),
-                    repeats)
+
+    def one_thread() -> np.ndarray:
+        return blind_spot.mark(shim, g.positions, g.normals, g.faces, lights, 1)
+
+    one = 1e3 * median_seconds(one_thread, repeats)
     marks = blind_spot.mark(shim, g.positions, g.normals, g.faces, lights, 1)
     return {"triangles": len(g.faces), "lights": len(positional),
             "marked": float(np.mean(marks != 0)),
-            "bind_ms": median_ms(lambda: blind_spot.blind_spot_faces(inputs), repeats),
+            "bind_ms": 1e3 * median_seconds(lambda: blind_spot.blind_spot_faces(inputs), repeats),
             "one_ms": one, "ns": 1e6 * one / (len(g.faces) * len(positional))}
 
 
