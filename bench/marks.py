@@ -50,11 +50,12 @@ def measure(inputs: ShadingInputs, repeats: int) -> dict:
     def one_thread() -> np.ndarray:
         return blind_spot.mark(shim, g.positions, g.normals, g.faces, lights, 1)
 
-    one = 1e3 * median_seconds(one_thread, repeats)
+    one = 1e3 * median_seconds(one_thread, repeats, settle=False)
     marks = blind_spot.mark(shim, g.positions, g.normals, g.faces, lights, 1)
     return {"triangles": len(g.faces), "lights": len(positional),
             "marked": float(np.mean(marks != 0)),
-            "bind_ms": 1e3 * median_seconds(lambda: blind_spot.blind_spot_faces(inputs), repeats),
+            "bind_ms": 1e3 * median_seconds(lambda: blind_spot.blind_spot_faces(inputs), repeats,
+                                      settle=False),
             "one_ms": one, "ns": 1e6 * one / (len(g.faces) * len(positional))}
 
 

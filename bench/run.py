@@ -84,11 +84,14 @@ QUICK = Plan(repeats=3, numpy_repeats=1, methods_size=(320, 240),
 SETTLE_S = 0.25  # Embree's TBB and NumPy's OpenBLAS workers spin a while after their work
 
 
-def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 1) -> float:
+def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 1,
+                   settle: bool = True) -> float:
     """The median of `repeats` timed calls after `warmup` untimed ones. It first waits for
-    the thread pools of the previous measurement to go idle: spinning, they slowed the next
-    method by up to 2x (measured)."""
-    time.sleep(SETTLE_S)
+    the thread pools of the previous measurement to go idle (unless not `settle`: for calls
+    of about a millisecond, which the pause would time on an idling core): spinning, they
+    slowed the next method by up to 2x (measured)."""
+    if settle:
+        time.sleep(SETTLE_S)
     for _ in range(warmup):
         fn()
     times = []
