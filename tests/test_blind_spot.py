@@ -200,6 +200,27 @@ def test_marked_triangles_hold_every_point_that_can_fire():
                 assert marked.mean() < 0.2
 
 
+def test_normals_that_cancel_or_vanish_are_marked():
+    """Where a triangle's vertex normals blend to zero somewhere (opposite normals at two
+    corners: midway between them; one zero normal: at its corner; every normal zero), the
+    kernel's normal falls back to the geometric one (surface.h), which the rule does not
+    bound: such a triangle is marked even far from the light, while the same triangle with
+    one normal at every corner is not."""
+    light = np.array([0.3, -0.2, 0.5])
+    corners = (light + np.array([[30.0, 0.0, 0.0], [30.0, 1.0, 0.0], [30.0, 0.0, 1.0]])
+               ).astype(np.float32)
+    up = np.array([1.0, 0.0, 0.0])
+    cases = {"one normal": [up, up, up], "opposite": [up, -up, up],
+             "all zero": [0 * up, 0 * up, 0 * up], "one zero": [up, 0 * up, up]}
+    normals = np.array(list(cases.values()), np.float32)  # (4 triangles, 3 corners, 3)
+    positions = np.tile(corners, (len(cases), 1))
+    faces = np.arange(3 * len(cases)).reshape(-1, 3)
+    marked = mark(native_shim(), positions, normals.reshape(-1, 3), faces,
+                  [blind_light(light, 1)]) != 0
+    assert dict(zip(cases, marked.tolist(), strict=True)) == {
+        "one normal": False, "opposite": True, "all zero": True, "one zero": True}
+
+
 SHAPES = (SceneObject(shape="sphere", shape_params={"radius": 1.0, "subdivisions": 3},
                       material="m", translate=(0.4, -0.3, 0.2)),
           SceneObject(shape="torus", shape_params={"major_radius": 1.5, "minor_radius": 0.4},
