@@ -615,9 +615,9 @@ struct pc_shadow_scene {
 };
 
 /* The hit pixels of a chunk, structure of arrays: position, unit shading normal turned to
- * the viewer, unit geometric normal, the ray origins in front of and behind the triangle,
- * the triangle's span (n holds the blended vertex normals and ng e1 x e2 from gather_chunk
- * to finish_chunk). */
+ * the viewer, unit geometric normal, the ray origins in front of and behind the triangle.
+ * From gather_chunk to finish_chunk, pixel by pixel, 4 floats each (whole vectors stored at
+ * once): the position, the blended vertex normals, e1 x e2 with the triangle's span last. */
 struct pc_chunk {
     int count;
     long pixel[PC_CHUNK];
@@ -626,7 +626,9 @@ struct pc_chunk {
     float ng[3][PC_CHUNK];
     float front[3][PC_CHUNK];
     float back[3][PC_CHUNK];
-    float span[PC_CHUNK];
+    float raw_p[PC_CHUNK][4];
+    float raw_n[PC_CHUNK][4];
+    float raw_ng[PC_CHUNK][4];
 };
 
 /* One light's rays from a chunk's pixels: needed or not, origin, direction, length. */
@@ -688,45 +690,54 @@ static pc_v4 load3(const float* p) { return (pc_v4){p[0], p[1], p[2], 0.0f}; }
 /* The hit pixels of rows [row0, row1) and columns [col0, col1), tile by tile, with what
  * their triangles give before any division: the position from the barycentrics, the
  * unnormalized geometric normal e1 x e2, the triangle's span, the blended vertex normals
- * (reference.hit_surface in float32). */
+ * (reference.hit_surface in float32). What depends on the triangle alone (its corners and
+ * vertex normals, e1 x e2, the span) is kept from the pixel before while the triangle is
+ * the same one, as neighbouring pixels' mostly are (a floor's every pixel): the same
+ * operations on the same floats, done once. */
 static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, int col0,
                          int col1, struct pc_chunk* c) {
-    int tx, r, x, i, j = 0;
+    int tx, r, x, i, j = 0, last = -1;
+    pc_v4 p0 = splat(0.0f), p1 = p0, p2 = p0, n0 = p0, n1 = p0, n2 = p0, ng = p0;
     for (tx = col0; tx < col1; tx += 4)
         for (r = row0; r < row1; r++)
             for (x = tx; x < tx + 4 && x < col1; x++) {
                 long pixel = (long)r * s->width + x;
                 int prim = s->prim[pixel];
-                const int* f;
-                pc_v4 p0, p1, p2, u, v, w, e1, e2, p, n, ng;
-                float span = 0.0f;
+                pc_v4 u, v, w, p, n;
                 if (prim < 0) continue;
-                f = s->faces + 3L * prim;
-                p0 = load4(s->positions + 3L * f[0]);
-                p1 = load4(s->positions + 3L * f[1]);
-                p2 = load4(s->positions + 3L * f[2]);
+                if (prim != last) {
+                    const int* f = s->faces + 3L * prim;
+                    pc_v4 e1, e2;
+                    float span = 0.0f;
+                    p0 = load4(s->positions + 3L * f[0]);
+                    p1 = load4(s->positions + 3L * f[1]);
+                    p2 = load4(s->positions + 3L * f[2]);
+                    n0 = load3(s->normals + 3L * f[0]);
+                    n1 = load3(s->normals + 3L * f[1]);
+                    n2 = load3(s->normals + 3L * f[2]);
+                    e1 = p1 - p0;
+                    e2 = p2 - p0;
+                    /* np.cross's order: y z - z y, z x - x z, x y - y x */
+                    ng = __builtin_shufflevector(e1, e1, 1, 2, 0, 3) *
+                             __builtin_shufflevector(e2, e2, 2, 0, 1, 3) -
+                         __builtin_shufflevector(e1, e1, 2, 0, 1, 3) *
+                             __builtin_shufflevector(e2, e2, 1, 2, 0, 3);
+                    for (i = 0; i < 3; i++) {
+                        float a = __builtin_fabsf(e1[i]), b = __builtin_fabsf(e2[i]);
+                        a = a > b ? a : b;
+                        span = span > a ? span : a;
+                    }
+                    ng[3] = span;
+                    last = prim;
+                }
                 u = splat(s->u[pixel]);
                 v = splat(s->v[pixel]);
                 w = (splat(1.0f) - u) - v;
-                e1 = p1 - p0;
-                e2 = p2 - p0;
                 p = (w * p0 + u * p1) + v * p2;
-                n = (w * load3(s->normals + 3L * f[0]) + u * load3(s->normals + 3L * f[1])) +
-                    v * load3(s->normals + 3L * f[2]);
-                /* np.cross's order: y z - z y, z x - x z, x y - y x */
-                ng = __builtin_shufflevector(e1, e1, 1, 2, 0, 3) *
-                         __builtin_shufflevector(e2, e2, 2, 0, 1, 3) -
-                     __builtin_shufflevector(e1, e1, 2, 0, 1, 3) *
-                         __builtin_shufflevector(e2, e2, 1, 2, 0, 3);
-                for (i = 0; i < 3; i++) {
-                    float a = __builtin_fabsf(e1[i]), b = __builtin_fabsf(e2[i]);
-                    a = a > b ? a : b;
-                    span = span > a ? span : a;
-                    c->p[i][j] = p[i];
-                    c->n[i][j] = n[i];
-                    c->ng[i][j] = ng[i];
-                }
-                c->span[j] = span;
+                n = (w * n0 + u * n1) + v * n2;
+                __builtin_memcpy(c->raw_p[j], &p, sizeof p);
+                __builtin_memcpy(c->raw_n[j], &n, sizeof n);
+                __builtin_memcpy(c->raw_ng[j], &ng, sizeof ng);
                 c->pixel[j++] = pixel;
             }
     c->count = j;
@@ -739,9 +750,9 @@ static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, in
 static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) {
     int j;
     for (j = 0; j < c->count; j++) {
-        float px = c->p[0][j], py = c->p[1][j], pz = c->p[2][j];
-        float gx = c->ng[0][j], gy = c->ng[1][j], gz = c->ng[2][j];
-        float nx = c->n[0][j], ny = c->n[1][j], nz = c->n[2][j];
+        float px = c->raw_p[j][0], py = c->raw_p[j][1], pz = c->raw_p[j][2];
+        float gx = c->raw_ng[j][0], gy = c->raw_ng[j][1], gz = c->raw_ng[j][2];
+        float nx = c->raw_n[j][0], ny = c->raw_n[j][1], nz = c->raw_n[j][2];
         float view_length = __builtin_sqrtf((px * px + py * py) + pz * pz);
         float g = __builtin_sqrtf((gx * gx + gy * gy) + gz * gz);
         float length = __builtin_sqrtf((nx * nx + ny * ny) + nz * nz);
@@ -763,7 +774,10 @@ static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) 
         c->ng[0][j] = ux;
         c->ng[1][j] = uy;
         c->ng[2][j] = uz;
-        step = rule->triangle_scale * c->span[j];
+        c->p[0][j] = px;
+        c->p[1][j] = py;
+        c->p[2][j] = pz;
+        step = rule->triangle_scale * c->raw_ng[j][3];
         c->front[0][j] = offset_coordinate(rule, px, ux, step);
         c->front[1][j] = offset_coordinate(rule, py, uy, step);
         c->front[2][j] = offset_coordinate(rule, pz, uz, step);
