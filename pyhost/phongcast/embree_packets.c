@@ -617,7 +617,8 @@ struct pc_shadow_scene {
 /* The hit pixels of a chunk, structure of arrays: position, unit shading normal turned to
  * the viewer, unit geometric normal, the ray origins in front of and behind the triangle.
  * From gather_chunk to finish_chunk, pixel by pixel, 4 floats each (whole vectors stored at
- * once): the position, the blended vertex normals, e1 x e2 with the triangle's span last. */
+ * once): the position, the blended vertex normals, e1 x e2, and the unit geometric normal
+ * with the triangle's span last. */
 struct pc_chunk {
     int count;
     long pixel[PC_CHUNK];
@@ -629,6 +630,7 @@ struct pc_chunk {
     float raw_p[PC_CHUNK][4];
     float raw_n[PC_CHUNK][4];
     float raw_ng[PC_CHUNK][4];
+    float raw_unit[PC_CHUNK][4];
 };
 
 /* One light's rays from a chunk's pixels: needed or not, origin, direction, length. */
@@ -688,16 +690,16 @@ static pc_v4 load4(const float* p) {
 static pc_v4 load3(const float* p) { return (pc_v4){p[0], p[1], p[2], 0.0f}; }
 
 /* The hit pixels of rows [row0, row1) and columns [col0, col1), tile by tile, with what
- * their triangles give before any division: the position from the barycentrics, the
- * unnormalized geometric normal e1 x e2, the triangle's span, the blended vertex normals
- * (reference.hit_surface in float32). What depends on the triangle alone (its corners and
- * vertex normals, e1 x e2, the span) is kept from the pixel before while the triangle is
- * the same one, as neighbouring pixels' mostly are (a floor's every pixel): the same
- * operations on the same floats, done once. */
+ * their triangles give: the position from the barycentrics, the blended vertex normals,
+ * the geometric normal e1 x e2 and normalized, the triangle's span (reference.hit_surface
+ * and normalize in float32). What depends on the triangle alone (its corners and vertex
+ * normals, e1 x e2, its unit vector, the span) is kept from the pixel before while the
+ * triangle is the same one, as neighbouring pixels' mostly are (a floor's every pixel): the
+ * same operations on the same floats, done once. */
 static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, int col0,
                          int col1, struct pc_chunk* c) {
     int tx, r, x, i, j = 0, last = -1;
-    pc_v4 p0 = splat(0.0f), p1 = p0, p2 = p0, n0 = p0, n1 = p0, n2 = p0, ng = p0;
+    pc_v4 p0 = splat(0.0f), p1 = p0, p2 = p0, n0 = p0, n1 = p0, n2 = p0, ng = p0, unit = p0;
     for (tx = col0; tx < col1; tx += 4)
         for (r = row0; r < row1; r++)
             for (x = tx; x < tx + 4 && x < col1; x++) {
@@ -708,7 +710,7 @@ static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, in
                 if (prim != last) {
                     const int* f = s->faces + 3L * prim;
                     pc_v4 e1, e2;
-                    float span = 0.0f;
+                    float g, span = 0.0f;
                     p0 = load4(s->positions + 3L * f[0]);
                     p1 = load4(s->positions + 3L * f[1]);
                     p2 = load4(s->positions + 3L * f[2]);
@@ -727,7 +729,10 @@ static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, in
                         a = a > b ? a : b;
                         span = span > a ? span : a;
                     }
-                    ng[3] = span;
+                    /* the unit geometric normal, 0 for a degenerate triangle */
+                    g = __builtin_sqrtf((ng[0] * ng[0] + ng[1] * ng[1]) + ng[2] * ng[2]);
+                    unit = g > 0.0f ? ng / splat(g) : splat(0.0f);
+                    unit[3] = span;
                     last = prim;
                 }
                 u = splat(s->u[pixel]);
@@ -738,34 +743,30 @@ static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, in
                 __builtin_memcpy(c->raw_p[j], &p, sizeof p);
                 __builtin_memcpy(c->raw_n[j], &n, sizeof n);
                 __builtin_memcpy(c->raw_ng[j], &ng, sizeof ng);
+                __builtin_memcpy(c->raw_unit[j], &unit, sizeof unit);
                 c->pixel[j++] = pixel;
             }
     c->count = j;
 }
 
-/* The rest of the surface, the divisions: the shading normal normalized (the geometric one
- * where the vertex normals cancel) and turned to the viewer, the geometric normal
- * normalized, the two origins (reference.normalize, interpolate_normal, face_forward;
- * shadows.offset_ray_origin). */
+/* The rest of the surface, the divisions a pixel has: the shading normal normalized (the
+ * geometric one where the vertex normals cancel) and turned to the viewer, the two origins
+ * (reference.normalize, interpolate_normal, face_forward; shadows.offset_ray_origin). */
 static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) {
     int j;
     for (j = 0; j < c->count; j++) {
         float px = c->raw_p[j][0], py = c->raw_p[j][1], pz = c->raw_p[j][2];
         float gx = c->raw_ng[j][0], gy = c->raw_ng[j][1], gz = c->raw_ng[j][2];
         float nx = c->raw_n[j][0], ny = c->raw_n[j][1], nz = c->raw_n[j][2];
+        float ux = c->raw_unit[j][0], uy = c->raw_unit[j][1], uz = c->raw_unit[j][2];
         float view_length = __builtin_sqrtf((px * px + py * py) + pz * pz);
-        float g = __builtin_sqrtf((gx * gx + gy * gy) + gz * gz);
         float length = __builtin_sqrtf((nx * nx + ny * ny) + nz * nz);
-        float vx, vy, vz, ux, uy, uz, flip, step;
+        float vx, vy, vz, flip, step;
         int cancelled = length <= 0.0f;
         /* the unit view vector -p / |p| (the eye is the origin), 0 for a zero vector */
         vx = view_length > 0.0f ? -px / view_length : 0.0f;
         vy = view_length > 0.0f ? -py / view_length : 0.0f;
         vz = view_length > 0.0f ? -pz / view_length : 0.0f;
-        /* the unit geometric normal, 0 for a degenerate triangle */
-        ux = g > 0.0f ? gx / g : 0.0f;
-        uy = g > 0.0f ? gy / g : 0.0f;
-        uz = g > 0.0f ? gz / g : 0.0f;
         /* two-sided: the shading normal turned to the viewer as the raw normal says */
         flip = (gx * vx + gy * vy) + gz * vz < 0.0f ? -1.0f : 1.0f;
         c->n[0][j] = flip * (cancelled ? ux : nx / length);
@@ -777,7 +778,7 @@ static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) 
         c->p[0][j] = px;
         c->p[1][j] = py;
         c->p[2][j] = pz;
-        step = rule->triangle_scale * c->raw_ng[j][3];
+        step = rule->triangle_scale * c->raw_unit[j][3];
         c->front[0][j] = offset_coordinate(rule, px, ux, step);
         c->front[1][j] = offset_coordinate(rule, py, uy, step);
         c->front[2][j] = offset_coordinate(rule, pz, uz, step);
@@ -857,7 +858,16 @@ static void fire(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
     }
 }
 
-/* The needed rays of `a`, 16 to a packet in the chunk's order; returns how many. */
+/* Whether the 16 pixels from j on all need their rays. */
+static int all_needed(const struct pc_aimed* a, int j) {
+    int k, all = 1;
+    for (k = 0; k < 16; k++) all &= a->need[j + k];
+    return all;
+}
+
+/* The needed rays of `a`, 16 to a packet in the chunk's order; returns how many. Where an
+ * empty packet's 16 rays are the next 16 pixels' (a lit floor's, mostly), each of their
+ * rows is copied whole: the same packet as ray by ray. */
 static long trace_aimed(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
                         const struct pc_chunk* c, const struct pc_aimed* a,
                         const struct pc_light* light, long image, unsigned int* bits,
@@ -865,6 +875,17 @@ static long trace_aimed(pc_occluded16_fn occluded16, void* scene, struct pc_pack
     long pixels[16], rays = 0;
     int j, k, lanes = 0;
     for (j = 0; j < c->count; j++) {
+        if (lanes == 0 && j + 16 <= c->count && all_needed(a, j)) {
+            for (k = 0; k < 3; k++) {
+                __builtin_memcpy(p->pk + (W_ORG_X + k) * 16, a->origin[k] + j, 16 * sizeof(float));
+                __builtin_memcpy(p->pk + (W_DIR_X + k) * 16, a->l[k] + j, 16 * sizeof(float));
+            }
+            __builtin_memcpy(p->pk + W_TFAR * 16, a->tfar + j, 16 * sizeof(float));
+            fire(occluded16, scene, p, c->pixel + j, 16, light, image, bits, traced);
+            rays += 16;
+            j += 15;
+            continue;
+        }
         if (!a->need[j]) continue;
         for (k = 0; k < 3; k++) {
             p->pk[(W_ORG_X + k) * 16 + lanes] = a->origin[k][j];
