@@ -558,8 +558,9 @@ long pc_occluded(pc_occluded16_fn occluded16, void* scene, long n, const float* 
  * (the tests hold the two to the same bits). Two operations may round otherwise, only where
  * a decision is at float32 rounding anyway: (d / range)^4 is squared twice here, NumPy's
  * pow there; a directional light's n.l is summed in order here, by BLAS there. The
- * divisions and square roots run over a chunk's pixels as loops over arrays without
- * branches, which the compiler vectorizes; rays are then gathered 16 to a packet. */
+ * divisions and square roots of each pixel run over a chunk's pixels as loops over arrays
+ * without branches, which the compiler vectorizes (a triangle's once per run of its pixels);
+ * rays are then gathered 16 to a packet. */
 
 #define PC_LIGHT_DIRECTIONAL 0
 #define PC_LIGHT_POINT 1
