@@ -558,8 +558,9 @@ long pc_occluded(pc_occluded16_fn occluded16, void* scene, long n, const float* 
  * (the tests hold the two to the same bits). Two operations may round otherwise, only where
  * a decision is at float32 rounding anyway: (d / range)^4 is squared twice here, NumPy's
  * pow there; a directional light's n.l is summed in order here, by BLAS there. The
- * divisions and square roots run over a chunk's pixels as loops over arrays without
- * branches, which the compiler vectorizes; rays are then gathered 16 to a packet. */
+ * divisions and square roots of each pixel run over a chunk's pixels as loops over arrays
+ * without branches, which the compiler vectorizes (a triangle's once per run of its pixels);
+ * rays are then gathered 16 to a packet. */
 
 #define PC_LIGHT_DIRECTIONAL 0
 #define PC_LIGHT_POINT 1
@@ -615,9 +616,10 @@ struct pc_shadow_scene {
 };
 
 /* The hit pixels of a chunk, structure of arrays: position, unit shading normal turned to
- * the viewer, unit geometric normal, the ray origins in front of and behind the triangle,
- * the triangle's span (n holds the blended vertex normals and ng e1 x e2 from gather_chunk
- * to finish_chunk). */
+ * the viewer, unit geometric normal, the ray origins in front of and behind the triangle.
+ * From gather_chunk to finish_chunk, pixel by pixel, 4 floats each (whole vectors stored at
+ * once): the position, the blended vertex normals, e1 x e2, and the unit geometric normal
+ * with the triangle's span last. */
 struct pc_chunk {
     int count;
     long pixel[PC_CHUNK];
@@ -626,7 +628,10 @@ struct pc_chunk {
     float ng[3][PC_CHUNK];
     float front[3][PC_CHUNK];
     float back[3][PC_CHUNK];
-    float span[PC_CHUNK];
+    float raw_p[PC_CHUNK][4];
+    float raw_n[PC_CHUNK][4];
+    float raw_ng[PC_CHUNK][4];
+    float raw_unit[PC_CHUNK][4];
 };
 
 /* One light's rays from a chunk's pixels: needed or not, origin, direction, length. */
@@ -686,75 +691,83 @@ static pc_v4 load4(const float* p) {
 static pc_v4 load3(const float* p) { return (pc_v4){p[0], p[1], p[2], 0.0f}; }
 
 /* The hit pixels of rows [row0, row1) and columns [col0, col1), tile by tile, with what
- * their triangles give before any division: the position from the barycentrics, the
- * unnormalized geometric normal e1 x e2, the triangle's span, the blended vertex normals
- * (reference.hit_surface in float32). */
+ * their triangles give: the position from the barycentrics, the blended vertex normals,
+ * the geometric normal e1 x e2 and normalized, the triangle's span (reference.hit_surface
+ * and normalize in float32). What depends on the triangle alone (its corners and vertex
+ * normals, e1 x e2, its unit vector, the span) is kept from the pixel before while the
+ * triangle is the same one, as neighbouring pixels' mostly are (a floor's every pixel): the
+ * same operations on the same floats, done once. */
 static void gather_chunk(const struct pc_shadow_scene* s, int row0, int row1, int col0,
                          int col1, struct pc_chunk* c) {
-    int tx, r, x, i, j = 0;
+    int tx, r, x, i, j = 0, last = -1;
+    pc_v4 p0 = splat(0.0f), p1 = p0, p2 = p0, n0 = p0, n1 = p0, n2 = p0, ng = p0, unit = p0;
     for (tx = col0; tx < col1; tx += 4)
         for (r = row0; r < row1; r++)
             for (x = tx; x < tx + 4 && x < col1; x++) {
                 long pixel = (long)r * s->width + x;
                 int prim = s->prim[pixel];
-                const int* f;
-                pc_v4 p0, p1, p2, u, v, w, e1, e2, p, n, ng;
-                float span = 0.0f;
+                pc_v4 u, v, w, p, n;
                 if (prim < 0) continue;
-                f = s->faces + 3L * prim;
-                p0 = load4(s->positions + 3L * f[0]);
-                p1 = load4(s->positions + 3L * f[1]);
-                p2 = load4(s->positions + 3L * f[2]);
+                if (prim != last) {
+                    const int* f = s->faces + 3L * prim;
+                    pc_v4 e1, e2;
+                    float g, span = 0.0f;
+                    p0 = load4(s->positions + 3L * f[0]);
+                    p1 = load4(s->positions + 3L * f[1]);
+                    p2 = load4(s->positions + 3L * f[2]);
+                    n0 = load3(s->normals + 3L * f[0]);
+                    n1 = load3(s->normals + 3L * f[1]);
+                    n2 = load3(s->normals + 3L * f[2]);
+                    e1 = p1 - p0;
+                    e2 = p2 - p0;
+                    /* np.cross's order: y z - z y, z x - x z, x y - y x */
+                    ng = __builtin_shufflevector(e1, e1, 1, 2, 0, 3) *
+                             __builtin_shufflevector(e2, e2, 2, 0, 1, 3) -
+                         __builtin_shufflevector(e1, e1, 2, 0, 1, 3) *
+                             __builtin_shufflevector(e2, e2, 1, 2, 0, 3);
+                    for (i = 0; i < 3; i++) {
+                        float a = __builtin_fabsf(e1[i]), b = __builtin_fabsf(e2[i]);
+                        a = a > b ? a : b;
+                        span = span > a ? span : a;
+                    }
+                    /* the unit geometric normal, 0 for a degenerate triangle */
+                    g = __builtin_sqrtf((ng[0] * ng[0] + ng[1] * ng[1]) + ng[2] * ng[2]);
+                    unit = g > 0.0f ? ng / splat(g) : splat(0.0f);
+                    unit[3] = span;
+                    last = prim;
+                }
                 u = splat(s->u[pixel]);
                 v = splat(s->v[pixel]);
                 w = (splat(1.0f) - u) - v;
-                e1 = p1 - p0;
-                e2 = p2 - p0;
                 p = (w * p0 + u * p1) + v * p2;
-                n = (w * load3(s->normals + 3L * f[0]) + u * load3(s->normals + 3L * f[1])) +
-                    v * load3(s->normals + 3L * f[2]);
-                /* np.cross's order: y z - z y, z x - x z, x y - y x */
-                ng = __builtin_shufflevector(e1, e1, 1, 2, 0, 3) *
-                         __builtin_shufflevector(e2, e2, 2, 0, 1, 3) -
-                     __builtin_shufflevector(e1, e1, 2, 0, 1, 3) *
-                         __builtin_shufflevector(e2, e2, 1, 2, 0, 3);
-                for (i = 0; i < 3; i++) {
-                    float a = __builtin_fabsf(e1[i]), b = __builtin_fabsf(e2[i]);
-                    a = a > b ? a : b;
-                    span = span > a ? span : a;
-                    c->p[i][j] = p[i];
-                    c->n[i][j] = n[i];
-                    c->ng[i][j] = ng[i];
-                }
-                c->span[j] = span;
+                n = (w * n0 + u * n1) + v * n2;
+                __builtin_memcpy(c->raw_p[j], &p, sizeof p);
+                __builtin_memcpy(c->raw_n[j], &n, sizeof n);
+                __builtin_memcpy(c->raw_ng[j], &ng, sizeof ng);
+                __builtin_memcpy(c->raw_unit[j], &unit, sizeof unit);
                 c->pixel[j++] = pixel;
             }
     c->count = j;
 }
 
-/* The rest of the surface, the divisions: the shading normal normalized (the geometric one
- * where the vertex normals cancel) and turned to the viewer, the geometric normal
- * normalized, the two origins (reference.normalize, interpolate_normal, face_forward;
- * shadows.offset_ray_origin). */
+/* The rest of the surface, the divisions a pixel has: the shading normal normalized (the
+ * geometric one where the vertex normals cancel) and turned to the viewer, the two origins
+ * (reference.normalize, interpolate_normal, face_forward; shadows.offset_ray_origin). */
 static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) {
     int j;
     for (j = 0; j < c->count; j++) {
-        float px = c->p[0][j], py = c->p[1][j], pz = c->p[2][j];
-        float gx = c->ng[0][j], gy = c->ng[1][j], gz = c->ng[2][j];
-        float nx = c->n[0][j], ny = c->n[1][j], nz = c->n[2][j];
+        float px = c->raw_p[j][0], py = c->raw_p[j][1], pz = c->raw_p[j][2];
+        float gx = c->raw_ng[j][0], gy = c->raw_ng[j][1], gz = c->raw_ng[j][2];
+        float nx = c->raw_n[j][0], ny = c->raw_n[j][1], nz = c->raw_n[j][2];
+        float ux = c->raw_unit[j][0], uy = c->raw_unit[j][1], uz = c->raw_unit[j][2];
         float view_length = __builtin_sqrtf((px * px + py * py) + pz * pz);
-        float g = __builtin_sqrtf((gx * gx + gy * gy) + gz * gz);
         float length = __builtin_sqrtf((nx * nx + ny * ny) + nz * nz);
-        float vx, vy, vz, ux, uy, uz, flip, step;
+        float vx, vy, vz, flip, step;
         int cancelled = length <= 0.0f;
         /* the unit view vector -p / |p| (the eye is the origin), 0 for a zero vector */
         vx = view_length > 0.0f ? -px / view_length : 0.0f;
         vy = view_length > 0.0f ? -py / view_length : 0.0f;
         vz = view_length > 0.0f ? -pz / view_length : 0.0f;
-        /* the unit geometric normal, 0 for a degenerate triangle */
-        ux = g > 0.0f ? gx / g : 0.0f;
-        uy = g > 0.0f ? gy / g : 0.0f;
-        uz = g > 0.0f ? gz / g : 0.0f;
         /* two-sided: the shading normal turned to the viewer as the raw normal says */
         flip = (gx * vx + gy * vy) + gz * vz < 0.0f ? -1.0f : 1.0f;
         c->n[0][j] = flip * (cancelled ? ux : nx / length);
@@ -763,7 +776,10 @@ static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) 
         c->ng[0][j] = ux;
         c->ng[1][j] = uy;
         c->ng[2][j] = uz;
-        step = rule->triangle_scale * c->span[j];
+        c->p[0][j] = px;
+        c->p[1][j] = py;
+        c->p[2][j] = pz;
+        step = rule->triangle_scale * c->raw_unit[j][3];
         c->front[0][j] = offset_coordinate(rule, px, ux, step);
         c->front[1][j] = offset_coordinate(rule, py, uy, step);
         c->front[2][j] = offset_coordinate(rule, pz, uz, step);
@@ -843,7 +859,16 @@ static void fire(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
     }
 }
 
-/* The needed rays of `a`, 16 to a packet in the chunk's order; returns how many. */
+/* Whether the 16 pixels from j on all need their rays. */
+static int all_needed(const struct pc_aimed* a, int j) {
+    int k, all = 1;
+    for (k = 0; k < 16; k++) all &= a->need[j + k];
+    return all;
+}
+
+/* The needed rays of `a`, 16 to a packet in the chunk's order; returns how many. Where an
+ * empty packet's 16 rays are the next 16 pixels' (a lit floor's, mostly), each of their
+ * rows is copied whole: the same packet as ray by ray. */
 static long trace_aimed(pc_occluded16_fn occluded16, void* scene, struct pc_packet* p,
                         const struct pc_chunk* c, const struct pc_aimed* a,
                         const struct pc_light* light, long image, unsigned int* bits,
@@ -851,6 +876,17 @@ static long trace_aimed(pc_occluded16_fn occluded16, void* scene, struct pc_pack
     long pixels[16], rays = 0;
     int j, k, lanes = 0;
     for (j = 0; j < c->count; j++) {
+        if (lanes == 0 && j + 16 <= c->count && all_needed(a, j)) {
+            for (k = 0; k < 3; k++) {
+                __builtin_memcpy(p->pk + (W_ORG_X + k) * 16, a->origin[k] + j, 16 * sizeof(float));
+                __builtin_memcpy(p->pk + (W_DIR_X + k) * 16, a->l[k] + j, 16 * sizeof(float));
+            }
+            __builtin_memcpy(p->pk + W_TFAR * 16, a->tfar + j, 16 * sizeof(float));
+            fire(occluded16, scene, p, c->pixel + j, 16, light, image, bits, traced);
+            rays += 16;
+            j += 15;
+            continue;
+        }
         if (!a->need[j]) continue;
         for (k = 0; k < 3; k++) {
             p->pk[(W_ORG_X + k) * 16 + lanes] = a->origin[k][j];
