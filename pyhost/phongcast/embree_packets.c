@@ -789,6 +789,20 @@ static void finish_chunk(const struct pc_shadow_rule* rule, struct pc_chunk* c) 
     }
 }
 
+/* Pixel j's ray in `a`: from its offset origin on the side `back` of its triangle's plane,
+ * along (x, y, z), to tfar, needed or not. */
+static void put_ray(const struct pc_chunk* c, int j, int back, float x, float y, float z,
+                    float tfar, int need, struct pc_aimed* a) {
+    a->need[j] = need;
+    a->origin[0][j] = back ? c->back[0][j] : c->front[0][j];
+    a->origin[1][j] = back ? c->back[1][j] : c->front[1][j];
+    a->origin[2][j] = back ? c->back[2][j] : c->front[2][j];
+    a->l[0][j] = x;
+    a->l[1][j] = y;
+    a->l[2][j] = z;
+    a->tfar[j] = tfar;
+}
+
 /* Where the light adds anything (att > 0 and n.l > 0: reference.incident_light in
  * float32), the ray towards it: from the origin on the side of the triangle's plane the
  * light is on, along l, to infinity or to just short of the light (shadows._rays_to). */
@@ -801,14 +815,8 @@ static void aim(const struct pc_light* light, const struct pc_shadow_rule* rule,
         for (j = 0; j < c->count; j++) {
             float n_dot_l = (c->n[0][j] * -dx + c->n[1][j] * -dy) + c->n[2][j] * -dz;
             int back = (c->ng[0][j] * -dx + c->ng[1][j] * -dy) + c->ng[2][j] * -dz < 0.0f;
-            a->need[j] = light->intensity > 0.0f && n_dot_l > 0.0f;
-            a->origin[0][j] = back ? c->back[0][j] : c->front[0][j];
-            a->origin[1][j] = back ? c->back[1][j] : c->front[1][j];
-            a->origin[2][j] = back ? c->back[2][j] : c->front[2][j];
-            a->l[0][j] = -dx;
-            a->l[1][j] = -dy;
-            a->l[2][j] = -dz;
-            a->tfar[j] = infinity();
+            put_ray(c, j, back, -dx, -dy, -dz, infinity(),
+                    light->intensity > 0.0f && n_dot_l > 0.0f, a);
         }
         return;
     }
@@ -833,14 +841,7 @@ static void aim(const struct pc_light* light, const struct pc_shadow_rule* rule,
         oz = back ? c->back[2][j] : c->front[2][j];
         t = __builtin_sqrtf(((lx - ox) * (lx - ox) + (ly - oy) * (ly - oy)) + (lz - oz) * (lz - oz));
         t = t * rule->keep - light->slack;
-        a->need[j] = att > 0.0f && n_dot_l > 0.0f;
-        a->origin[0][j] = ox;
-        a->origin[1][j] = oy;
-        a->origin[2][j] = oz;
-        a->l[0][j] = x;
-        a->l[1][j] = y;
-        a->l[2][j] = z;
-        a->tfar[j] = t < 0.0f ? 0.0f : t;
+        put_ray(c, j, back, x, y, z, t < 0.0f ? 0.0f : t, att > 0.0f && n_dot_l > 0.0f, a);
     }
 }
 
