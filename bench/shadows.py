@@ -1,7 +1,7 @@
 """The cost of shadows against the number of lights, beside the primary trace of the same run.
 
     .venv/bin/python -m phongcast.bench.shadows [--quick] [--cpu] [-o DIR]
-    .venv/bin/python -m phongcast.bench.shadows --classes [--quick] [-o DIR]
+    .venv/bin/python -m phongcast.bench.shadows --classes [--kind KIND] [--quick] [-o DIR]
 
 A bumpy sphere (a displaced icosphere: 81,920 triangles, about the Stanford bunny's 69,451, and
 1,310,720, the 1M-triangle mesh) above a floor, under 1, 4 and 16 lights of mixed kinds
@@ -30,8 +30,9 @@ CPU seconds of the process, steadier than wall time on a machine shared with oth
 --classes instead splits one light's rays by the pixels they leave (the sphere or the floor,
 blocked or open) and prints each class's shadow time per ray beside its pixels' primary trace
 per pixel (`classes`; it needs the native packet tracer, whose masked trace times the
-primary rays). With -o, writes the rows printed to DIR/shadows.json (DIR/shadow_classes.json
-with --classes).
+primary rays); the light is the first of mixed_lights of --kind (directional by default, the
+one light of the light counts above). With -o, writes the rows printed to DIR/shadows.json
+(DIR/shadow_classes.json with --classes, shadow_classes_KIND.json with another --kind).
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ from phongcast.tables import shading_inputs
 from phongcast.visibility import Visibility
 
 from .run import median_seconds
-from .workloads import mixed_lights
+from .workloads import KIND_CYCLE, mixed_lights
 
 
 @dataclass(frozen=True)
@@ -178,16 +179,37 @@ def measure(plan: ShadowPlan, cpu: bool = False) -> list[dict]:
     return rows
 
 
-def classes(plan: ShadowPlan) -> list[dict]:
-    """Where one light's rays cost what (--classes): the hit pixels split by what they hit (the
-    sphere or the floor) and by whether their shadow ray was blocked; per class, the shadow
+def pixel_classes(hits: HitBuffer, visibility: Visibility, mesh_faces: int
+                  ) -> list[tuple[str, np.ndarray]]:
+    """The pixels of each class of one light's rays (its slot the first): (name, mask) for
+    the sphere's and the floor's pixels (the mesh's faces come first), blocked or open."""
+    word, bit = Visibility.word_bit(visibility.slots[0])
+    traced = (visibility.traced[word] & bit) != 0
+    open_ = traced & ((visibility.bits[word] & bit) != 0)
+    sphere = (hits.prim >= 0) & (hits.prim < mesh_faces)
+    floor = hits.prim >= mesh_faces
+    return [("sphere, blocked", sphere & traced & ~open_), ("sphere, open", sphere & open_),
+            ("floor, blocked", floor & traced & ~open_), ("floor, open", floor & open_)]
+
+
+def only(hits: HitBuffer, where: np.ndarray) -> HitBuffer:
+    """The hit buffer with the pixels outside `where` made misses."""
+    return HitBuffer(hits.width, hits.height, hits.t,
+                     np.where(where, hits.prim, -1).astype(np.int32), hits.u, hits.v)
+
+
+def classes(plan: ShadowPlan, kind: str = "directional") -> list[dict]:
+    """Where one light's rays cost what (--classes): the first light of `kind` among
+    mixed_lights, the hit pixels split by what they hit (the sphere or the floor) and by
+    whether their shadow ray was blocked; per class, the shadow
     rays of just those pixels (trace_shadows on the hit buffer with the other pixels made
     misses: the surfaces of those pixels rebuilt, their rays 16 to a packet among
     themselves) and their primary rays (the masked trace), on one thread in CPU seconds."""
     rows = []
     for subdivisions in plan.subdivisions:
         mesh = bumpy_sphere(subdivisions)
-        scene = shadow_scene(mesh, 1, plan.size)
+        light = mixed_lights(len(KIND_CYCLE))[KIND_CYCLE.index(kind)]
+        scene = shadow_scene(mesh, 1, plan.size).with_lights((light,))
         geometry = build_geometry(scene)
         tracer = Tracer(geometry)
         frame = CameraFrame.from_camera(scene.camera, *plan.size)
@@ -195,22 +217,13 @@ def classes(plan: ShadowPlan) -> list[dict]:
         inputs = shading_inputs(scene, geometry)
         slots = shadow_slots_of(scene, inputs)
         visibility = trace_shadows(tracer, hits, inputs, slots)
-        word, bit = Visibility.word_bit(slots[0])  # the one light's
-        traced = (visibility.traced[word] & bit) != 0
-        open_ = traced & ((visibility.bits[word] & bit) != 0)
-        sphere = (hits.prim >= 0) & (hits.prim < len(mesh.faces))  # the mesh comes first
-        floor = hits.prim >= len(mesh.faces)
-        for name, where in (("sphere, blocked", sphere & traced & ~open_),
-                            ("sphere, open", sphere & open_),
-                            ("floor, blocked", floor & traced & ~open_),
-                            ("floor, open", floor & open_)):
+        for name, where in pixel_classes(hits, visibility, len(mesh.faces)):
             count = int(np.count_nonzero(where))
-            row = {"triangles": geometry.triangle_count, "class": name, "rays": count,
+            row = {"triangles": geometry.triangle_count, "light": kind, "class": name,
+                   "rays": count,
                    "shadow_ns_per_ray": None, "primary_ns_per_pixel": None}
             if count and tracer.native is not None:  # the masked trace needs the shim
-                alone = HitBuffer(hits.width, hits.height, hits.t,
-                                  np.where(where, hits.prim, -1).astype(np.int32), hits.u,
-                                  hits.v)
+                alone = only(hits, where)
                 _, shadow_s = clocks(partial(trace_shadows, tracer, alone, inputs, slots, 1),
                                      plan.repeats)
                 mask = where.astype(np.uint32)[None]
@@ -265,19 +278,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--classes", action="store_true",
                         help="instead: one light's rays and primary rays by the pixels' class "
                              "(sphere or floor, blocked or open), one thread, CPU time")
+    parser.add_argument("--kind", choices=tuple(dict.fromkeys(KIND_CYCLE)),
+                        default="directional", help="--classes: the light's kind")
     args = parser.parse_args(argv)
     plan = QUICK if args.quick else FULL
-    flags = (" --quick" if args.quick else "") + (" --classes" if args.classes else
+    kind = "" if args.kind == "directional" else f" --kind {args.kind}"
+    flags = (" --quick" if args.quick else "") + (f" --classes{kind}" if args.classes else
                                                    " --cpu" if args.cpu else "")
     if args.classes:
-        rows = classes(plan)
+        rows = classes(plan, args.kind)
         print(class_table(rows))
     else:
         rows = measure(plan, args.cpu)
         print(table(rows))
     if args.output is not None:
         args.output.mkdir(parents=True, exist_ok=True)
-        name = "shadow_classes.json" if args.classes else "shadows.json"
+        name = "shadows.json" if not args.classes else "shadow_classes.json" if not kind \
+            else f"shadow_classes_{args.kind}.json"
         doc = {"command": "python -m phongcast.bench.shadows" + flags, "quick": args.quick,
                "rows": rows}
         (args.output / name).write_text(json.dumps(doc, indent=1) + "\n")

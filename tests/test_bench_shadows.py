@@ -3,7 +3,22 @@
 from __future__ import annotations
 
 import pytest
-from phongcast.bench.shadows import ShadowPlan, bumpy_sphere, classes, measure
+from phongcast.bench.shadows import (
+    ShadowPlan,
+    bumpy_sphere,
+    classes,
+    measure,
+    pixel_classes,
+    shadow_scene,
+)
+from phongcast.bench.workloads import KIND_CYCLE, mixed_lights
+
+from phongcast.camera import CameraFrame
+from phongcast.geometry import build_geometry
+from phongcast.hits import Tracer, trace_primary
+from phongcast.pipeline import shadow_slots_of
+from phongcast.shadows import trace_shadows
+from phongcast.tables import shading_inputs
 
 
 def test_bumpy_sphere_has_the_icosphere_triangles():
@@ -39,3 +54,23 @@ def test_the_classes_split_one_lights_rays():
     assert split[3]["rays"] > 0 and split[2]["rays"] > 0  # the floor lit, and in shadow
     assert all(r["shadow_ns_per_ray"] > 0 and r["primary_ns_per_pixel"] > 0
                for r in split if r["rays"])
+
+
+def test_the_classes_of_a_point_light_split_its_rays():
+    """--kind point: the first point light of mixed_lights alone, its every ray in one class
+    (counted here from its own trace, independent of the bench's loop)."""
+    plan = ShadowPlan(size=(40, 30), subdivisions=(2,), lights=(1,), repeats=1)
+    split = classes(plan, "point")
+    light = mixed_lights(4)[KIND_CYCLE.index("point")]
+    assert light.kind == "point"
+    scene = shadow_scene(bumpy_sphere(2), 1, plan.size).with_lights((light,))
+    geometry = build_geometry(scene)
+    tracer = Tracer(geometry)
+    hits = trace_primary(tracer, CameraFrame.from_camera(scene.camera, *plan.size))
+    inputs = shading_inputs(scene, geometry)
+    visibility = trace_shadows(tracer, hits, inputs, shadow_slots_of(scene, inputs))
+    assert {r["light"] for r in split} == {"point"}
+    assert sum(r["rays"] for r in split) == visibility.rays() > 0
+    masks = [where for _, where in pixel_classes(hits, visibility, 20 * 4**2)]
+    assert (sum(m.astype(int) for m in masks) <= 1).all()  # no pixel in two classes
+    assert sum(int(m.sum()) for m in masks) == visibility.rays()
