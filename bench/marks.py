@@ -4,11 +4,11 @@
 
 For each scene, the median wall time of `blind_spot_faces` as a bind calls it (every core,
 LARGEST applied) and of the rule itself on one thread (`blind_spot.mark`, whatever the size:
-its cost a triangle and light), with the triangles, the point and spot lights, and the share
-of triangles marked. Scenes: the shipped default.toml and lights.toml, bench/workloads.py's
-benchmark scene (81,920-triangle sphere and a wall, 3 point and spot lights of 4) and
-bench/shadows.py's bumpy spheres (1,310,720 triangles with 4 and 16 lights: 3 and 12 point
-and spot). --quick: default.toml and a 20,480-triangle bumpy sphere, 3 repeats.
+its cost a triangle and light), with the triangles, the lights (every kind has a test), and
+the share of triangles marked. Scenes: the shipped default.toml and lights.toml,
+bench/workloads.py's benchmark scene (81,920-triangle sphere and a wall, 4 lights: 3 point and
+spot, one directional) and bench/shadows.py's bumpy spheres (1,310,720 triangles with 4 and
+16 lights). --quick: default.toml and a 20,480-triangle bumpy sphere, 3 repeats.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from phongcast import blind_spot, load_scene
 from phongcast.embree import packet_tracer
 from phongcast.geometry import build_geometry
 from phongcast.model import Scene
-from phongcast.tables import L_POSITION, ShadingInputs, shading_inputs
+from phongcast.tables import ShadingInputs, shading_inputs
 
 
 def scenes(quick: bool) -> dict[str, Callable[[], Scene]]:
@@ -41,10 +41,9 @@ def scenes(quick: bool) -> dict[str, Callable[[], Scene]]:
 
 
 def measure(inputs: ShadingInputs, repeats: int) -> dict:
-    positional = [i for i, kind in enumerate(inputs.lights.kinds) if kind != "directional"]
     g = inputs.geometry
-    lights = [blind_spot.blind_light(inputs.lights.rows[i, L_POSITION:L_POSITION + 3], 1 << k)
-              for k, i in enumerate(positional)]
+    lights = [blind_spot.rule_light(inputs, i, 1 << (i % blind_spot.BITS))
+              for i in range(len(inputs.lights.rows))]
     shim = packet_tracer().shim
 
     def one_thread() -> np.ndarray:
@@ -52,11 +51,11 @@ def measure(inputs: ShadingInputs, repeats: int) -> dict:
 
     one = 1e3 * median_seconds(one_thread, repeats, settle=False)
     marks = blind_spot.mark(shim, g.positions, g.normals, g.faces, lights, 1)
-    return {"triangles": len(g.faces), "lights": len(positional),
+    return {"triangles": len(g.faces), "lights": len(lights),
             "marked": float(np.mean(marks != 0)),
             "bind_ms": 1e3 * median_seconds(lambda: blind_spot.blind_spot_faces(inputs), repeats,
                                       settle=False),
-            "one_ms": one, "ns": 1e6 * one / (len(g.faces) * len(positional))}
+            "one_ms": one, "ns": 1e6 * one / (len(g.faces) * len(lights))}
 
 
 def main(argv: list[str] | None = None) -> int:

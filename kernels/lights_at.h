@@ -17,7 +17,8 @@
 //    lights whose test can fire on it (blind_spot.py, a bit per light-table row), the kernel
 //    ORs a block's marks once, and a block with none runs the code without the test
 //    (shade.cl); a light no triangle is marked for has no test compiled in
-//    (PC_BLIND_SPOT_ROW);
+//    (PC_BLIND_SPOT_ROW). A directional light's test is on n.l alone, near its terminator
+//    (directional_light_tested): float32's n.l is off by a few u absolutely;
 //  - a spot cone narrower than 1 / NARROW_CONE (PC_NARROW_CONE, compiled in for a scene that
 //    has one): cd and the cone in float64 in the blocks of its penumbra (spot_cone_at);
 //  - the float64 specular path (PC_WIDE_SPECULAR, phong.h) asks for l in float64
@@ -119,6 +120,12 @@ PC_INLINE wvec3 wide_offset_direction(__constant const real *row, wvec3 p, widev
     return w3_scale(to_light, inv_d);
 }
 
+// A directional light's l = -direction in float64: the row's float32 value plus its rounding
+// error.
+PC_INLINE wvec3 wide_sun_direction(__constant const real *row) {
+    return w3_scale(row_wide3(row, L_DIRECTION, L_DIRECTION_LO), -1.0);
+}
+
 #if PC_WIDE_SPECULAR
 // l in float64: from the position for point and spot lights, from the direction and its
 // rounding error for directional ones.
@@ -127,7 +134,7 @@ PC_INLINE wvec3 wide_direction(IncidentLight in, WideSurface *s) {
         widev d;
         return wide_offset_direction(in.row, s->p, &d);
     }
-    return w3_scale(row_wide3(in.row, L_DIRECTION, L_DIRECTION_LO), -1.0);
+    return wide_sun_direction(in.row);
 }
 #endif
 #endif
@@ -184,26 +191,45 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
     return in;
 }
 
-// Whether the block runs light-table row `index`'s test, of a kind that has one (testable):
-// `tested` holds the rows its lanes' triangles are marked for (0 in the copy of the kernel's
-// code that most blocks run, shade.cl: there the test is no code). index is the row's
-// number, a constant once the light loops unroll, for PC_BLIND_SPOT_ROW.
-#define blind_spot_tested(testable, index, tested) \
-    ((testable) && PC_BLIND_SPOT_ROW(index) && ((tested) & (1u << ((index) % BLIND_SPOT_BITS))))
+// A directional light in a block some of whose lanes' triangles are marked for it: l is the
+// row's float32 rounding of the unit direction and att is exact, so n.l carries the light's
+// whole error, which float32 bounds absolutely: u (3 kappa + 4) (kappa = 1 / |N|, N the blend
+// of the vertex normals: the blend's rounding grown by the normalization, l's rounding, the
+// dot product's), and 7u relatively (accuracy.py). Where |n.l| is below
+// DIRECTIONAL_GRAZING_SLOPE kappa + DIRECTIONAL_GRAZING_FLOOR, that could exceed n.l's share
+// of the contract (80u, as a point light's), and the lane takes n.l from float64 n (rebuilt
+// from the same float32 corners, normals and barycentrics) and l; l stays float32 (off by u),
+// as in a point light's grazing lane. A light just above a tilted plane's horizon: float32's
+// n.l was 3.2e-3 off relatively at n.l = 1e-5 (tests/test_blind_spot.py).
+PC_INLINE IncidentLight directional_light_tested(__constant const real *row, const int index,
+                                                 Surface s, WideBlock *w) {
+    IncidentLight in = at_surface(directional_light(row, s.p), s);
+    maskv grazing = abs_lanes(in.n_dot_l) <
+                    R(DIRECTIONAL_GRAZING_SLOPE) * s.kappa + R(DIRECTIONAL_GRAZING_FLOOR);
+    if (any_lane(grazing)) {
+        widev n_dot_l = w3_dot(wide_parts(s, w, 2)->n, wide_sun_direction(row));
+        in.n_dot_l = pick(grazing, convert_realv(n_dot_l), in.n_dot_l);
+    }
+    return in;
+}
+
+// Whether the block runs light-table row `index`'s test: `tested` holds the rows its lanes'
+// triangles are marked for (0 in the copy of the kernel's code that most blocks run,
+// shade.cl: there the test is no code). index is the row's number, a constant once the
+// light loops unroll, for PC_BLIND_SPOT_ROW.
+#define blind_spot_tested(index, tested) \
+    (PC_BLIND_SPOT_ROW(index) && ((tested) & (1u << ((index) % BLIND_SPOT_BITS))))
 #else
-#define blind_spot_tested(testable, index, tested) 0
-#define point_light_tested point_light_at  // never called without PC_BLIND_SPOT
+#define blind_spot_tested(index, tested) 0
+#define directional_light_tested directional_light_at  // never called without PC_BLIND_SPOT
+#define point_light_tested point_light_at
 #define spot_light_tested spot_light_at
 #endif
-#define directional_TESTABLE 0  // directional lights have no blind-spot test
-#define point_TESTABLE 1
-#define spot_TESTABLE 1
 
 PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
                                              Surface s, WideBlock *w) {
     return at_surface(directional_light(row, s.p), s);
 }
-#define directional_light_tested directional_light_at  // never called: not TESTABLE
 
 PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
                                        WideBlock *w) {

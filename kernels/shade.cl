@@ -39,7 +39,7 @@
 // but a few runs, where the test is no code.
 #define ADD_LIGHTS_OF(KIND, kind)                                                  \
     _Pragma("unroll") for (int k = 0; k < N_##KIND; ++k, row += LIGHT_FIELDS, ++index) \
-        add_light(visible_light(blind_spot_tested(kind##_TESTABLE, index, tested)          \
+        add_light(visible_light(blind_spot_tested(index, tested)                      \
                                 ? kind##_light_tested(row, index, s, &wide)               \
                                 : kind##_light_at(row, index, s, &wide),                  \
                                 index, visibility, src.base, src.n), s, m, &wide, &acc);

@@ -12,6 +12,9 @@ typedef struct {
     vec3 p;  // position, camera-relative (the eye is the origin)
     vec3 n;  // unit shading normal, on the viewer's side
     vec3 v;  // unit vector to the viewer
+#if PC_BLIND_SPOT
+    realv kappa;  // 1 / |N|, N the blend of the vertex normals (interpolate_normal)
+#endif
 } Surface;
 
 // Where a block's float32 inputs are: the float64 paths (wide.h) read them again, in the few
@@ -33,13 +36,20 @@ PC_INLINE vec3 position_from_barycentrics(vec3 p0, vec3 p1, vec3 p2, realv u, re
 
 // The vertex normals blended with the same weights and normalized; where they cancel (a
 // zero sum), the geometric normal ng stands in, normalized only in a block that needs it.
-PC_INLINE vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng) {
+// kappa, unless 0: 1 / |N| of the blend N (1 where it cancels), the factor by which the
+// blend's rounding grows in the unit normal (the blind-spot test of directional lights,
+// lights_at.h).
+PC_INLINE vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng,
+                                  realv *kappa) {
     vec3 n = position_from_barycentrics(n0, n1, n2, u, v);
     realv len2 = v3_dot(n, n);
     maskv cancelled = len2 <= R(0);
     if (any_lane(cancelled))
         n = v3_pick(cancelled, v3_safe_normalize(ng), n);
-    return v3_scale(n, rsqrt_lanes(pick(cancelled, (realv)(R(1)), len2)));
+    realv inv_length = rsqrt_lanes(pick(cancelled, (realv)(R(1)), len2));
+    if (kappa)
+        *kappa = inv_length;
+    return v3_scale(n, inv_length);
 }
 
 // Two-sided lighting: where the viewer sees the back of the triangle (ng.v < 0), the normal
@@ -97,7 +107,11 @@ PC_INLINE Surface surface_at(__global const float *positions, __global const flo
     Surface s;
     s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
     s.v = v3_safe_normalize(v3_neg(s.p));  // the eye is the origin
-    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, ng);
+    realv *kappa = 0;  // kept only where the blind-spot test may read it
+#if PC_BLIND_SPOT
+    kappa = &s.kappa;
+#endif
+    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, ng, kappa);
     s.n = face_forward(n, ng, s.v);
     return s;
 }

@@ -2,7 +2,8 @@
 // float32 cannot hold (docs/lighting.md, "precision auto"):
 //   PC_BLIND_SPOT 1: a point or spot light closer to a point, or to its tangent plane, than
 //                    the float32 position can resolve gets its light geometry (L - p, d, l,
-//                    n.l) in float64, for the rows PC_BLIND_SPOT_ROW names (lights_at.h);
+//                    n.l) in float64, and a directional light near a surface's terminator
+//                    its n.l, for the rows PC_BLIND_SPOT_ROW names (lights_at.h);
 //   PC_NARROW_CONE 1: narrow spot cones are float64 in their penumbra (lights_at.h);
 //   PC_WIDE_SPECULAR 1: blocks of a material whose shininess amplifies float32's rounding of
 //                    r.v beyond the contract compute n, l, v and r.v in float64, and x^sh

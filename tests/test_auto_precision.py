@@ -7,6 +7,7 @@ float64."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -105,16 +106,19 @@ def test_narrow_spot_cones(inner, outer):
 
 def test_the_program_follows_the_scene():
     """The float64 parts are compiled in only where the scene asks: no specular path at
-    shininess up to the threshold, no blind-spot test without point or spot lights, no
-    narrow-cone path without a spot narrower than 1 / NARROW_CONE, and neither in fast
-    (specular) or accurate (none of them)."""
-    def config(shininess, lights, precision="auto"):
-        return KernelConfig.for_inputs(trace_scene(scene(shininess, lights, size=4)).inputs,
-                                       precision)
+    shininess up to the threshold, no blind-spot test where no light can need it (a
+    directional light over the plane alone), no narrow-cone path without a spot narrower than
+    1 / NARROW_CONE, and neither in fast (specular) or accurate (none of them)."""
+    def config(shininess, lights, precision="auto", objects=None):
+        built = scene(shininess, lights, size=4)
+        if objects is not None:
+            built = replace(built, objects=built.objects[objects:])
+        return KernelConfig.for_inputs(trace_scene(built).inputs, precision)
     directional = (LIGHTS[1],)
     assert not config((6.4, 1.0), directional).wide_specular
     assert config((6.6, 1.0), directional).wide_specular
-    assert not config((6.6, 1.0), directional).blind_spot
+    assert config((6.6, 1.0), directional).blind_rows == (0,)  # the sphere's terminator
+    assert not config((6.6, 1.0), directional, objects=1).blind_spot  # the plane alone
     assert config((1.0, 1.0), LIGHTS).blind_spot
     assert config((1.0, 1.0), LIGHTS, "fast").blind_spot
     assert not config((100.0, 1.0), LIGHTS, "fast").wide_specular

@@ -10,8 +10,8 @@ def test_quick_mode_times_the_marks_of_each_scene(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[:2] == ["scene", "triangles"]
     default, bumpy = lines[1].split(), lines[2].split()
-    # default.toml: 24,578 triangles, one point light; the bumpy sphere 20 x 4^5 and a floor,
-    # 3 point and spot lights of 4
-    assert default[:3] == ["default.toml", "24,578", "1"]
-    assert bumpy[3:5] == ["lights", "20,482"] and bumpy[5] == "3"
+    # default.toml: 24,578 triangles, a point and a directional light; the bumpy sphere
+    # 20 x 4^5 and a floor, 4 lights (every kind has a test)
+    assert default[:3] == ["default.toml", "24,578", "2"]
+    assert bumpy[3:5] == ["lights", "20,482"] and bumpy[5] == "4"
     assert "medians of 3 calls" in lines[3]

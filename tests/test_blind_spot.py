@@ -16,13 +16,21 @@ from conftest import trace_scene
 from phongcast import Camera, Light, Material, Scene, SceneObject, blind_spot, embree
 from phongcast.accuracy import (
     BLIND_SPOT_SLOPE,
+    DIRECTIONAL_GRAZING_FLOOR,
+    DIRECTIONAL_GRAZING_SLOPE,
     FLOAT32_EPS,
     GRAZING_SLOPE,
     contract_error,
     contract_floor,
     tolerance,
 )
-from phongcast.blind_spot import blind_light, blind_spot_faces, blind_spot_rows, mark
+from phongcast.blind_spot import (
+    blind_light,
+    blind_spot_faces,
+    blind_spot_rows,
+    mark,
+    sun_light,
+)
 from phongcast.geometry import build_geometry
 from phongcast.layers import Layers
 from phongcast.opencl import KernelConfig
@@ -94,8 +102,9 @@ def test_a_flat_scene_clear_of_its_lights_has_no_test():
 
 def test_what_keeps_the_test():
     """A light near a flat plane, and any light with a smooth sphere in the scene (its
-    triangles along the light's terminator are marked), keep it; directional lights never
-    have one."""
+    triangles along the light's terminator are marked), keep it; a directional light keeps
+    it on the sphere, not over the plane it shines straight down on, and grazing the
+    plane."""
     near = Light(kind="point", position=(0.0, -0.65, 0.0), intensity=1.0)
     far = Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0)
     sun = Light(kind="directional", direction=(0.0, -1.0, 0.0))
@@ -104,9 +113,14 @@ def test_what_keeps_the_test():
     sphere = SceneObject(shape="sphere", shape_params={"radius": 0.5, "subdivisions": 2},
                          material="m", translate=(0.0, 5.0, -20.0))
     inputs = trace_scene(plane_scene((sun, near, far), flat, objects=(sphere,))).inputs
-    assert blind_spot_rows(inputs) == (1, 2)
-    assert KernelConfig.for_inputs(inputs, "fast").blind_rows == (1, 2)
+    assert blind_spot_rows(inputs) == (0, 1, 2)
+    assert KernelConfig.for_inputs(inputs, "fast").blind_rows == (0, 1, 2)
     assert KernelConfig.for_inputs(inputs, "accurate").blind_rows == ()
+    # n.l = sin(angle) over the flat plane: marked below about 0.097 (5.6 degrees), not above
+    for degrees, rows in ((5.0, (0,)), (6.5, ())):
+        angle = np.radians(degrees)
+        low = Light(kind="directional", direction=(np.cos(angle), -np.sin(angle), 0.0))
+        assert blind_spot_rows(trace_scene(plane_scene((low,), flat)).inputs) == rows
 
 
 def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
@@ -125,8 +139,7 @@ def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
 
 def test_without_the_native_library_every_triangle_is_marked(monkeypatch):
     """Where the packet tracer's library is unavailable (embreex's loop traces), the rule is
-    not run: every triangle is marked for every point and spot light (a directional light,
-    row 0, never), and the image is right."""
+    not run: every triangle is marked for every light, and the image is right."""
     lights = (Light(kind="directional", direction=(0.0, -1.0, 0.0)),
               Light(kind="point", position=(0.0, 3.0, 0.0), intensity=1.0),
               Light(kind="spot", position=(1.0, 3.5, 0.5), direction=(0.0, -1.0, 0.0),
@@ -135,9 +148,9 @@ def test_without_the_native_library_every_triangle_is_marked(monkeypatch):
     assert blind_spot_rows(traced.inputs) == ()  # the native rule: clear of both
     monkeypatch.setattr(blind_spot, "packet_tracer", lambda: None)
     marks = blind_spot_faces(traced.inputs)
-    assert marks.rows == (1, 2)
-    assert marks.faces[0] == 0 and (marks.faces[1:] == 0b110).all()
-    assert KernelConfig.for_inputs(traced.inputs, "fast", blind=marks).blind_rows == (1, 2)
+    assert marks.rows == (0, 1, 2)
+    assert marks.faces[0] == 0 and (marks.faces[1:] == 0b111).all()
+    assert KernelConfig.for_inputs(traced.inputs, "fast", blind=marks).blind_rows == (0, 1, 2)
     check(traced)
 
 
@@ -198,6 +211,61 @@ def test_marked_triangles_hold_every_point_that_can_fire():
                 assert hits.mean() > 0.5  # the sampling finds the blind spot
             if height == 30.0:
                 assert marked.mean() < 0.2
+
+
+def sun_fires(normals: np.ndarray, towards: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(T,) bool: whether the kernel's test for a directional light (towards: the unit l)
+    fires at any of the barycentric `weights` (W, 3) of each triangle (T vertex normals
+    (3, 3)), in float32 in the kernel's order of operations (surface.h's blend and
+    normalization, lights_at.h's test): |n.l| < S kappa + F, kappa = 1 / |N|."""
+    f = np.float32
+    n0, n1, n2 = (normals[:, None, k].astype(f) for k in range(3))
+    u, v = (weights[None, :, k, None].astype(f) for k in (1, 2))
+    blend = (n0 * ((f(1) - u) - v) + n1 * u) + n2 * v
+    len2 = (blend[..., 0] * blend[..., 0] + blend[..., 1] * blend[..., 1]
+            + blend[..., 2] * blend[..., 2])
+    kappa = f(1) / np.sqrt(np.where(len2 > 0, len2, f(1)))
+    n = blend * kappa[..., None]
+    l = towards.astype(f)
+    n_dot_l = n[..., 0] * l[0] + n[..., 1] * l[1] + n[..., 2] * l[2]
+    threshold = f(DIRECTIONAL_GRAZING_SLOPE) * kappa + f(DIRECTIONAL_GRAZING_FLOOR)
+    return (np.abs(n_dot_l) < threshold).any(axis=1)
+
+
+def test_sun_marks_hold_every_point_that_can_fire():
+    """blind_spot.c's rule for directional lights against the kernel's test, sampled: curved
+    triangles (vertex normals apart, of any length, or one normal at every corner) at every
+    angle to the light from grazing to 0.5 (n.l = 0.5); every triangle on which some
+    sampled point fires is marked, and the rule is no blanket (a triangle of one normal
+    is marked only within 1% of where its n.l can fire)."""
+    rng = np.random.default_rng(16)
+    count = 4000
+    for spread in (0.0, 0.05, 0.3):
+        axis = rng.normal(size=(count, 3))
+        axis /= np.linalg.norm(axis, axis=1)[:, None]
+        tangent = np.cross(axis, rng.normal(size=(count, 3)))
+        tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+        lengths = rng.uniform(0.5, 2.0, (count, 3, 1)) if spread else 1.0
+        normals = ((axis[:, None] + rng.normal(0, spread, (count, 3, 3))) * lengths
+                   ).astype(np.float32)
+        for towards in (np.array([0.6, 0.0, 0.8]), np.array([-0.48, 0.6, -0.64])):
+            # each triangle's axis at n.l = cos(angle), angle up to 60 degrees off grazing
+            cosine = rng.uniform(-0.5, 0.5, (count, 1))
+            frame = np.cross(towards, tangent)
+            frame /= np.linalg.norm(frame, axis=1)[:, None]
+            turned = cosine * towards + np.sqrt(1 - cosine**2) * frame
+            rotated = normals - (normals @ axis[..., None]) * axis[:, None] \
+                + (normals @ axis[..., None]) * turned[:, None]
+            rotated = rotated.astype(np.float32)
+            marked = mark(native_shim(), np.zeros((3 * count, 3), np.float32),
+                          rotated.reshape(-1, 3), np.arange(3 * count).reshape(count, 3),
+                          [sun_light(-towards, 1)]) != 0
+            hits = sun_fires(rotated, towards, WEIGHTS)
+            assert not (hits & ~marked).any(), f"{spread} {towards}: unmarked triangles fire"
+            assert hits.mean() > 0.1  # the sampling finds the terminator
+            if not spread:
+                tau = DIRECTIONAL_GRAZING_SLOPE + DIRECTIONAL_GRAZING_FLOOR
+                assert not (marked & (np.abs(cosine[:, 0]) > 1.02 * tau)).any()
 
 
 def test_normals_that_cancel_or_vanish_are_marked():
@@ -286,17 +354,20 @@ def test_random_flat_scenes(height, along, size, tilt, kind):
     check(trace_scene(plane_scene((light,), tilt, size=size, pixels=24)))
 
 
-@pytest.mark.xfail(strict=True, reason="open: a directional light grazing a tilted plane; "
-                   "float32 n.l is off by u in each component against n.l of 1e-5 (measured "
-                   "3.2e-3 in fast and auto), and no test covers directional lights")
-def test_directional_light_grazing_a_tilted_plane():
-    """A directional light 1e-5 rad above a tilted plane's horizon, the only light: the
-    diffuse image is faint everywhere, so the contract is relative at every pixel."""
+@pytest.mark.parametrize("angle", [1e-5, 1e-3, -1e-7, 0.05])
+def test_directional_light_grazing_a_tilted_plane(angle):
+    """A directional light `angle` rad above (or, negative, below) a tilted plane's horizon,
+    the only light: the diffuse image is faint everywhere, so the contract is relative at
+    every pixel. Float32's n.l is off by a few u absolutely (u (3 kappa + 4), accuracy.py):
+    at 1e-5, 3.2e-3 relatively in fast and auto before the test took n.l there in float64.
+    At 0.05 rad the test still fires (below 0.097); every lane of the plane runs it."""
     _, normal = on_the_plane()
     tangent = np.cross(normal, [0.0, 0.0, 1.0])
     tangent /= np.linalg.norm(tangent)
-    light = Light(kind="directional", direction=tuple(-tangent - 1e-5 * normal))
-    check(trace_scene(plane_scene((light,))))
+    light = Light(kind="directional", direction=tuple(-tangent - np.tan(angle) * normal))
+    traced = trace_scene(plane_scene((light,)))
+    assert blind_spot_rows(traced.inputs) == (0,)
+    check(traced)
 
 
 

@@ -1,10 +1,10 @@
 """The host's blind-spot marks (phongcast.blind_spot) against the kernel's own float32 test:
 a block whose triangles are unmarked runs the copy of the code without the test, so a lane
 the kernel's test would send to float64 must sit on a marked triangle. Rendering the same hits
-with every triangle marked for every point and spot light (every block on the tested copy,
-the test run everywhere) must then give the same bits as the marks the host computed; it
-differs exactly where an unmarked lane would have fired, or where the two copies of the
-block's code disagree on a lane the test leaves alone."""
+with every triangle marked for every light (every block on the tested copy, the test run
+everywhere) must then give the same bits as the marks the host computed; it differs exactly
+where an unmarked lane would have fired, or where the two copies of the block's code disagree
+on a lane the test leaves alone."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ LAYERS = ("beauty", *Layers.TERMS, "normal")
 
 
 def every_triangle_marked(inputs) -> BlindSpot:
-    rows = tuple(i for i, kind in enumerate(inputs.lights.kinds) if kind != "directional")
+    rows = tuple(range(len(inputs.lights.rows)))
     word = np.bitwise_or.reduce([np.uint32(1 << (i % BITS)) for i in rows], initial=0)
     faces = np.full(len(inputs.geometry.faces) + 1, word, np.uint32)
     faces[0] = 0  # a miss
@@ -32,13 +32,21 @@ def every_triangle_marked(inputs) -> BlindSpot:
 
 def scenes():
     """A sphere on a plane of two triangles (test_auto_precision's): under its three lights,
-    and with a point light in the plane and 1e-6 above it, which the test catches on the
-    plane; the sphere's triangles far from the lights' terminators unmarked in each."""
+    with a point light in the plane and 1e-6 above it, which the test catches on the plane,
+    and with directional lights grazing the plane (1e-5 rad above its horizon) and at 0.1
+    rad, beside the band where the test fires (n.l = 0.0998 against 0.097 + 8u); the
+    sphere's triangles far from the lights' terminators unmarked in each."""
     def in_plane(height):
         return Light(kind="point", position=(2.0, -1.0 + height, 1.0), intensity=2.0)
+
+    def sun(angle):
+        return Light(kind="directional", direction=(-0.6, -np.sin(angle), -0.8 * np.cos(angle)),
+                     intensity=1.5)
     return {"three lights": scene((1.0, 20.0), LIGHTS),
             "a light in the plane": scene((1.0, 20.0), (in_plane(0.0), LIGHTS[1])),
-            "a light 1e-6 above it": scene((1.0, 20.0), (in_plane(1e-6), LIGHTS[2]))}
+            "a light 1e-6 above it": scene((1.0, 20.0), (in_plane(1e-6), LIGHTS[2])),
+            "a sun grazing the plane": scene((1.0, 20.0), (sun(1e-5), LIGHTS[0])),
+            "a sun beside the band": scene((1.0, 20.0), (sun(0.1),))}
 
 
 @pytest.mark.parametrize("name", list(scenes()))

@@ -224,8 +224,8 @@ def test_interpolate_normal(precision):
     # hard: n1 = -n0 at u = 1/2, v = 0 cancels exactly
     n0[:3], n1[:3], n2[:3] = np.eye(3), -np.eye(3), np.eye(3)
     u[:3], v[:3] = 0.5, 0.0
-    got = run("interpolate_normal", "vvvssv", "v", [n0, n1, n2, u, v, ng], precision,
-              header="surface.h")
+    got = run("interpolate_normal({0}, {1}, {2}, {3}, {4}, {5}, 0)", "vvvssv", "v",
+              [n0, n1, n2, u, v, ng], precision, header="surface.h")
     want = ref.interpolate_normal(n0, n1, n2, u, v, ng)
     blend = ref.position_from_barycentrics(n0, n1, n2, u, v)
     length = np.linalg.norm(blend, axis=1, keepdims=True)
@@ -237,6 +237,32 @@ def test_interpolate_normal(precision):
     check("interpolate_normal", got, want, np.broadcast_to(bound, got.shape).copy())
     # cancelled: the geometric normal, normalized (4u, as v3_safe_normalize)
     np.testing.assert_allclose(got[:3], ng[:3], atol=4 * U[precision])
+
+
+def test_directional_n_dot_l():
+    """A directional light's float32 n.l, from the blended unit vertex normals and the
+    float32 rounding of the float64 unit l, against float64's n.l: within
+    E = u (3 kappa + 4) absolutely and 8u relatively, kappa = 1 / |N| of the blend
+    (accuracy.py's derivation, which sets the blind-spot test of directional lights); normals
+    from one direction to 1.2 rad apart, l at every angle to them, grazing most."""
+    count, u = 20000, U["fast"]
+    axis = unit_vectors(count)
+    spread = RNG.choice([0.0, 0.01, 0.1, 0.6], count)[:, None]
+    n0, n1, n2 = (rounded(unit_vectors(count) * spread + axis, "fast") for _ in range(3))
+    n0, n1, n2 = (rounded(n / np.linalg.norm(n, axis=1, keepdims=True), "fast")
+                  for n in (n0, n1, n2))
+    uu = rounded(RNG.uniform(0, 1, count), "fast")
+    vv = rounded(RNG.uniform(0, 1, count) * (1 - uu), "fast")
+    across = np.cross(axis, unit_vectors(count))
+    across /= np.linalg.norm(across, axis=1, keepdims=True)
+    l = across + RNG.choice([0.0, 1e-6, 1e-3, 0.1, 1.0], count)[:, None] * axis
+    l /= np.linalg.norm(l, axis=1, keepdims=True)  # float64: the light table's
+    got = run("v3_dot(interpolate_normal({0}, {1}, {2}, {3}, {4}, {5}, 0), {6})", "vvvssvv", "s",
+              [n0, n1, n2, uu, vv, n0, l], "fast", header="surface.h")
+    blend = ref.position_from_barycentrics(n0, n1, n2, uu, vv)
+    kappa = 1 / np.linalg.norm(blend, axis=1)
+    want = ref.dot(ref.interpolate_normal(n0, n1, n2, uu, vv, n0), l)
+    check("n.l", got, want, u * (3 * kappa + 4) + 8 * u * np.abs(want))
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

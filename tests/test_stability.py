@@ -254,7 +254,7 @@ def test_normals_that_cancel(scene_file):
     """)
     shade_all(path)
     n0, n1, n2 = (np.array([[0, 0, s]], float) for s in (1, -1, 1))
-    got = run("interpolate_normal", "vvvssv", "v",
+    got = run("interpolate_normal({0}, {1}, {2}, {3}, {4}, {5}, 0)", "vvvssv", "v",
               [n0, n1, n2, [0.5], [0.0], [[0.0, 0.0, 1.0]]], "fast", "surface.h")
     np.testing.assert_array_equal(got, [[0, 0, 1]])
 

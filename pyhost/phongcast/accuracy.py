@@ -49,6 +49,25 @@ WIDE_SHININESS = (ACCURATE_TOLERANCE / FLOAT32_EPS - 64) / 16
 # order of tol_fast's part free of sh, 64u.
 BLIND_SPOT_SLOPE = 16 * FLOAT32_EPS
 GRAZING_SLOPE = 64 * FLOAT32_EPS
+# A directional light (kernels/lights_at.h): att is exact and l the float32 rounding of a unit
+# vector, so n.l carries the light's whole error, and near the terminator it is absolute.
+# The kernel's n = N / |N|, N = w_0 n_0 + w_1 n_1 + w_2 n_2 its float32 blend of the unit vertex
+# normals (w_0 = (1 - u) - v, each rounding of a value in [0, 1] at most u / 2: |dw_0| <= u),
+# products and two sums rounded: |dN_c| <= u (|n_0c| + 2 sum_i w_i |n_ic| + |N_c|), so, by
+# Cauchy-Schwarz component by component, |dN.l| <= u (|n_0| + 2 + |N|): in n, u (3 kappa + 1)
+# with kappa = 1 / |N| (1 for one normal at every corner; it grows where the normals spread).
+# l's rounding adds u, the dot product's products and first sum 2u: float32's n.l is within
+#     E = u (3 kappa + 4)   absolutely, and 8u relatively
+# (the length of n: N.N's 3u halved, rsqrt's 2 ulp, the scaling; the dot's last sum). Where
+# |n.l| >= E / (80u - 8u) + E, n.l is within 80u relatively, the share a point light's n.l has
+# (GRAZING_SLOPE + BLIND_SPOT_SLOPE); below that float32 |n.l|, a lane takes n.l in float64:
+#     |n.l| < DIRECTIONAL_GRAZING_SLOPE kappa + DIRECTIONAL_GRAZING_FLOOR,
+# 0.097 where kappa = 1 (5.6 degrees either side of the terminator). tests/test_kernel_units.py
+# holds float32's n.l to E and 8u; phongcast.blind_spot marks the triangles where it can fire.
+N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
+_SUN_SCALE = 1 / (N_DOT_L_SHARE - 8 * FLOAT32_EPS) + 1
+DIRECTIONAL_GRAZING_SLOPE = 3 * FLOAT32_EPS * _SUN_SCALE
+DIRECTIONAL_GRAZING_FLOOR = 4 * FLOAT32_EPS * _SUN_SCALE
 # A spot light's cone, clamp((cd - cos(outer)) / width, 0, 1)^2, multiplies float32's
 # rounding of cd and cos(outer) (a few u) by 1 / width: its relative error was about
 # 3u / width at its worst pixel (measured: 4.9e-5 at width 0.0038, tests/test_auto_precision.py).

@@ -1,26 +1,31 @@
-/* blind_spot.c: which triangles fast mode's blind-spot test can fire on, for which point and
- * spot lights, for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
+/* blind_spot.c: which triangles fast mode's blind-spot test can fire on, for which lights,
+ * for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
  * explains it). Built into the same library as embree_packets.c (it needs nothing of Embree)
  * and called through ctypes, which releases the GIL: Python threads mark ranges of triangles
  * side by side. In float64, in the order of operations the derivation writes them; no libc.
  */
 
-/* A point or spot light as the rule sees it (blind_spot.py computes the light's part):
- * its position (float32's value, in float64), size = SPARE |L|, near = 5 size / (B - 4 sqrt 3)
- * (d at least near cannot be in the near case), and its bits in a triangle's word. */
+/* A light as the rule sees it (blind_spot.py computes the light's part): for a point or spot
+ * light its position (float32's value, in float64), size = SPARE |L|, near = 5 size / (B -
+ * 4 sqrt 3) (d at least near cannot be in the near case); for a directional one (directional
+ * 1) the unit vector l towards it in `position`; and its bits in a triangle's word. */
 struct pc_blind_light {
     double position[3];
     double size;
     double near;
     unsigned bits;
+    int directional;
 };
 
 /* The slopes as reciprocals: 1 / B (B = BLIND_SPOT_SLOPE / u) and 1 / G (G = GRAZING_SLOPE /
- * u), powers of two, so that x * (1 / B) is x / B exactly; and 4 SPARE. */
+ * u), powers of two, so that x * (1 / B) is x / B exactly; 4 SPARE; and a directional light's
+ * SPARE DIRECTIONAL_GRAZING_SLOPE and SPARE DIRECTIONAL_GRAZING_FLOOR. */
 struct pc_blind_rule {
     double inv_slope_d;
     double inv_slope_h;
     double corner_scale;
+    double sun_slope;
+    double sun_floor;
 };
 
 /* Plain minimum and maximum (minsd, maxsd), which may drop a NaN: a triangle or light with a
@@ -107,15 +112,35 @@ static int above(const double g[6], const double slack[6], double inv_slope, dou
     return least > 0;
 }
 
-/* Whether the test can fire on the triangle for the light: first with the corners' largest D
- * (one bound a triangle), then, where that leaves it undecided, with D's blend over the
- * triangle. */
+/* Whether a directional light's test can fire on the triangle: it fires where float32's |n.l|
+ * < S kappa + F (kappa = 1 / |N|), which needs |N.l| < S + F |N| <= S + F m, m = max |n_i|
+ * (|N| <= sum w_i |n_i|); N.l = sum w_i n_i.l is linear in the weights, so the corners' n_i.l
+ * bound it on the whole triangle: clear where all of them lie beyond S + F m, on one side. */
+static int sun_marked(const struct corners* k, const double* l,
+                      const struct pc_blind_rule* rule) {
+    double m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0, low, high, least;
+    int i;
+    if (!k->finite) return 1;
+    least = rule->sun_slope + rule->sun_floor * m;
+    low = high = k->n[0][0] * l[0] + k->n[0][1] * l[1] + k->n[0][2] * l[2];
+    for (i = 1; i < 3; i++) {
+        double x = k->n[i][0] * l[0] + k->n[i][1] * l[1] + k->n[i][2] * l[2];
+        low = low_of(low, x);
+        high = high_of(high, x);
+    }
+    return !(low > least || high < -least);
+}
+
+/* Whether the test can fire on the triangle for the light: for a point or spot light first
+ * with the corners' largest D (one bound a triangle), then, where that leaves it undecided,
+ * with D's blend over the triangle. */
 static int marked(struct corners* k, const struct pc_blind_light* light,
                   const struct pc_blind_rule* rule) {
     const double* at = light->position;
     double n_dot_l[3], g[6], low, high, lowest, largest;
     double slack[6], widest, to_centroid, nearest, t0, t1, t2;
     int i, c, clear_d;
+    if (light->directional) return sun_marked(k, at, rule);
     if (!k->finite || light->size - light->size != 0) return 1;
     for (i = 0; i < 3; i++)
         n_dot_l[i] = k->n[i][0] * at[0] + k->n[i][1] * at[1] + k->n[i][2] * at[2];

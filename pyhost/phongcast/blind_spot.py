@@ -28,12 +28,21 @@ Each with 1% to spare for float32's rounding of h, d and p. Walls, floors and bo
 from the lights are clear of them; on a smooth mesh, the triangles near each light's
 terminator (or near the light) are marked.
 
+A directional light's test (kernels/lights_at.h, accuracy.py) fires where float32's
+|n.l| < S kappa + F, kappa = 1 / |N| (S = DIRECTIONAL_GRAZING_SLOPE, F = ..._FLOOR). Float32's
+n.l is within E = u (3 kappa + 4) of n.l = N.l / |N|, and 8u relatively, so firing needs
+|N.l| < (S + F |N|) (1 + 8u) + u (3 + 4 |N|) = (S + F |N|) (1 + 80u), about, and |N| <= m.
+N.l = sum_i w_i n_i.l is linear in the weights: the corners' n_i.l bound it, and a triangle all
+of whose n_i.l lie beyond SPARE (S + F m), on one side, is clear (SPARE covers the 80u and
+float32's rounding of kappa). A wall or floor the light is well above or below is clear; on a
+smooth mesh, the triangles along the light's terminator are marked.
+
 The rule runs in C, blind_spot.c in the packet tracer's native library (float64, in the order
-of operations above; ranges of triangles on every core): 13-29 ns a triangle and light on one
-core. Where that library is unavailable (embreex's loop traces: PacketWarning, or
-PHONGCAST_PACKETS=0), nothing is looked at: every triangle is marked for every point and
-spot light, and every block runs the test (correct, only slower in the kernel). So is a scene
-of more than LARGEST triangles x point and spot lights (the rule would cost more than ~10 ms).
+of operations above; ranges of triangles on every core): 13-29 ns a triangle and point light
+on one core. Where that library is unavailable (embreex's loop traces: PacketWarning, or
+PHONGCAST_PACKETS=0), nothing is looked at: every triangle is marked for every light, and
+every block runs the test (correct, only slower in the kernel). So is a scene of more than
+LARGEST triangles x lights (the rule would cost more than ~10 ms).
 """
 
 from __future__ import annotations
@@ -44,15 +53,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .accuracy import BLIND_SPOT_SLOPE, FLOAT32_EPS, GRAZING_SLOPE
+from .accuracy import (
+    BLIND_SPOT_SLOPE,
+    DIRECTIONAL_GRAZING_FLOOR,
+    DIRECTIONAL_GRAZING_SLOPE,
+    FLOAT32_EPS,
+    GRAZING_SLOPE,
+)
 from .cores import cores
 from .embree import packet_tracer, run_threads
-from .tables import L_POSITION, ShadingInputs
+from .tables import L_DIRECTION, L_POSITION, ShadingInputs
 
 SPARE = 1.01  # the margin for float32's rounding of h, d and p
-# Above this many triangles x point and spot lights every triangle is marked without looking:
-# the rule costs 13-29 ns a triangle and light on one core at every bind, so about 10 ms on
-# two cores here (bench/marks.py; docs/lighting.md has the figures)
+# Above this many triangles x lights every triangle is marked without looking: the rule costs
+# 13-29 ns a triangle and point light on one core at every bind, so about 10 ms on two cores
+# here (bench/marks.py; docs/lighting.md has the figures)
 LARGEST = 1 << 20
 BITS = 32  # light-table row r is bit r % BITS of a triangle's word (kernels/lights_at.h)
 # below this many triangles a bind marks on one thread: a thread's start costs more
@@ -60,24 +75,28 @@ THREADED = 1 << 14
 
 
 class BlindLight(ctypes.Structure):
-    """struct pc_blind_light of blind_spot.c: a light's position (float32's value), its size
-    SPARE |L| (the light's part of D / u), the distance `near` below which it can be in the
-    near case, and its bits."""
+    """struct pc_blind_light of blind_spot.c: a point or spot light's position (float32's
+    value), its size SPARE |L| (the light's part of D / u), the distance `near` below which it
+    can be in the near case; or (directional 1) the unit vector towards a directional light in
+    `position`; and its bits."""
 
     _fields_ = [("position", ctypes.c_double * 3), ("size", ctypes.c_double),
-                ("near", ctypes.c_double), ("bits", ctypes.c_uint)]
+                ("near", ctypes.c_double), ("bits", ctypes.c_uint),
+                ("directional", ctypes.c_int)]
 
 
 class BlindRule(ctypes.Structure):
-    """struct pc_blind_rule of blind_spot.c: 1 / B, 1 / G and the corners' 4 SPARE."""
+    """struct pc_blind_rule of blind_spot.c: 1 / B, 1 / G, the corners' 4 SPARE, and a
+    directional light's S and F spared."""
 
-    _fields_ = [(name, ctypes.c_double)
-                for name in ("inv_slope_d", "inv_slope_h", "corner_scale")]
+    _fields_ = [(name, ctypes.c_double) for name in
+                ("inv_slope_d", "inv_slope_h", "corner_scale", "sun_slope", "sun_floor")]
 
 
 SLOPE_D, SLOPE_H = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS  # 16 and 64
 # powers of two: x * (1 / B) is x / B exactly
-RULE = BlindRule(1 / SLOPE_D, 1 / SLOPE_H, 4 * SPARE)
+RULE = BlindRule(1 / SLOPE_D, 1 / SLOPE_H, 4 * SPARE, SPARE * DIRECTIONAL_GRAZING_SLOPE,
+                 SPARE * DIRECTIONAL_GRAZING_FLOOR)
 
 
 def blind_light(position: np.ndarray, bits: int) -> BlindLight:
@@ -87,7 +106,22 @@ def blind_light(position: np.ndarray, bits: int) -> BlindLight:
     light = np.asarray(position, np.float64).astype(np.float32).astype(np.float64)
     size = SPARE * float(np.abs(light).sum())
     return BlindLight((ctypes.c_double * 3)(*light), size,
-                      5 * size / (SLOPE_D - 4 * math.sqrt(3)), bits)
+                      5 * size / (SLOPE_D - 4 * math.sqrt(3)), bits, 0)
+
+
+def sun_light(direction: np.ndarray, bits: int) -> BlindLight:
+    """A directional light travelling along the unit `direction` (the light table's float64
+    row) as blind_spot.c sees it: l = -direction."""
+    towards = -np.asarray(direction, np.float64)
+    return BlindLight((ctypes.c_double * 3)(*towards), 0.0, 0.0, bits, 1)
+
+
+def rule_light(inputs: ShadingInputs, row: int, bits: int) -> BlindLight:
+    """Light-table row `row` as blind_spot.c sees it, with these bits."""
+    values = inputs.lights.rows[row]
+    if inputs.lights.kinds[row] == "directional":
+        return sun_light(values[L_DIRECTION:L_DIRECTION + 3], bits)
+    return blind_light(values[L_POSITION:L_POSITION + 3], bits)
 
 
 @dataclass(frozen=True)
@@ -101,23 +135,21 @@ class BlindSpot:
 
 
 def blind_spot_faces(inputs: ShadingInputs) -> BlindSpot:
-    lights = inputs.lights
-    positional = tuple(i for i, kind in enumerate(lights.kinds) if kind != "directional")
+    rows = tuple(range(len(inputs.lights.rows)))
     g = inputs.geometry
     faces = np.zeros(len(g.faces) + 1, np.uint32)
-    if not positional or not len(g.faces):
+    if not rows or not len(g.faces):
         return BlindSpot((), faces)
-    every = int(np.bitwise_or.reduce([1 << (i % BITS) for i in positional]))
+    every = int(np.bitwise_or.reduce([1 << (i % BITS) for i in rows]))
     tracer = packet_tracer()
-    if len(g.faces) * len(positional) > LARGEST or tracer is None:
+    if len(g.faces) * len(rows) > LARGEST or tracer is None:
         faces[1:] = every
-        return BlindSpot(positional, faces)
-    lights_at = [blind_light(lights.rows[i, L_POSITION:L_POSITION + 3], 1 << (i % BITS))
-                 for i in positional]
+        return BlindSpot(rows, faces)
+    lights_at = [rule_light(inputs, i, 1 << (i % BITS)) for i in rows]
     faces[1:] = mark(tracer.shim, g.positions, g.normals, g.faces, lights_at)
     # (rows r and r + 32 share a bit: either marked, both get the test)
     found = int(np.bitwise_or.reduce(faces))
-    return BlindSpot(tuple(i for i in positional if found & (1 << (i % BITS))), faces)
+    return BlindSpot(tuple(i for i in rows if found & (1 << (i % BITS))), faces)
 
 
 def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: np.ndarray,
@@ -144,5 +176,5 @@ def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: n
 
 
 def blind_spot_rows(inputs: ShadingInputs) -> tuple[int, ...]:
-    """The rows of the light table (point and spot lights) whose blind-spot test can fire."""
+    """The rows of the light table whose blind-spot test can fire."""
     return blind_spot_faces(inputs).rows

@@ -20,6 +20,8 @@ import numpy as np
 
 from .accuracy import (
     BLIND_SPOT_SLOPE,
+    DIRECTIONAL_GRAZING_FLOOR,
+    DIRECTIONAL_GRAZING_SLOPE,
     FLOAT32_EPS,
     GRAZING_SLOPE,
     NARROW_CONE,
@@ -177,8 +179,8 @@ class KernelConfig:
                    layers: tuple[str, ...] = Layers.DEFAULT,
                    blind: BlindSpot | None = None) -> KernelConfig:
         """The program these inputs need: in float32 kernels, the blind-spot test for the
-        point and spot lights it can fire for (blind_spot.py; `blind`, if given, is its
-        result for these inputs) and the float64 cone of narrow spots; the float64 specular
+        lights it can fire for (blind_spot.py; `blind`, if given, is its result for these
+        inputs) and the float64 cone of narrow spots; the float64 specular
         path in `auto` for a scene using a shininess above WIDE_SHININESS."""
         counts = tuple(inputs.lights.counts[kind] for kind in LIGHT_KINDS)
         if precision == "accurate":
@@ -202,7 +204,10 @@ class KernelConfig:
                 f"-DBLIND_SPOT_BITS={BITS}", f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
                 f"-DPC_WIDE_SPECULAR={int(self.wide_specular)}",
                 f"-DUNIT_ROUNDOFF={FLOAT32_EPS!r}", f"-DBLIND_SPOT_SLOPE={BLIND_SPOT_SLOPE!r}",
-                f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}", f"-DNARROW_CONE={NARROW_CONE!r}",
+                f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}",
+                f"-DDIRECTIONAL_GRAZING_SLOPE={DIRECTIONAL_GRAZING_SLOPE!r}",
+                f"-DDIRECTIONAL_GRAZING_FLOOR={DIRECTIONAL_GRAZING_FLOOR!r}",
+                f"-DNARROW_CONE={NARROW_CONE!r}",
                 f"-DWIDE_SHININESS={WIDE_SHININESS!r}"]
         return [*counts, *writes, *shadow_options(self.shadow_slots), *wide,
                 *common_options(self.precision)]
