@@ -4,15 +4,17 @@
                                          [--scenes benchmark,wall,hidden,...] [--quick]
                                          [--precision fast|auto]
 
-For each scene, four shaders of the same traced hit buffer: A and A2, the fast program
-built without the test (PC_BLIND_SPOT 0, a second instance of the same program), B, the
-fast program as it ships (the test, and float64 light geometry in the lanes that need it),
-and P, B without the directional lights' test (their rows unmarked: the program before
-directional lights had one). Only the kernel is timed (OpenCL profiling events: no
-compilation, no host work), after two untimed launches; each round launches the four in a
-rotating order, so the machine's drift falls on all alike. A2 / A is the noise: what the same
-program measures against itself; B / A is the test's cost, B / P the directional lights'
-share of it. Each ratio is the median over the rounds of the round's ratio, with the
+For each scene, five shaders of the same traced hit buffer: A and A2, the fast program
+built without the test (PC_BLIND_SPOT 0, no large triangles marked: a second instance of the
+same program), B, the fast program as it ships (the test, and float64 light geometry in the
+lanes that need it), P, B without the directional lights' test (their rows unmarked: the
+program before directional lights had one), and L, B with the large triangles' marks
+flipped (fast: with them, p from its float64 blend on large triangles as auto has it; auto:
+without). Only the kernel is timed (OpenCL profiling events: no compilation, no host work),
+after two untimed launches; each round launches the five in a rotating order, so the
+machine's drift falls on all alike. A2 / A is the noise: what the same program measures
+against itself; B / A is the test's cost, B / P the directional lights' share of it, and
+L / B (fast) or B / L (auto) what the large triangles' float64 p costs. Each ratio is the median over the rounds of the round's ratio, with the
 5th-95th percentile of the rounds' ratios (the spread of one measurement) and the 5th-95th
 percentile of that median over 2,000 resamplings of the rounds (bootstrap: how far the median
 itself moves by chance). B / A is within the noise when its median lies in A2 / A's bootstrap
@@ -46,34 +48,37 @@ from phongcast.bench.workloads import covering_scene, trace
 
 import phongcast.opencl as ocl
 from phongcast import Camera, Light, Material, Scene, SceneObject
-from phongcast.blind_spot import BITS, BlindSpot
+from phongcast.blind_spot import BITS, LARGE_BIT, BlindSpot, blind_spot_faces
 from phongcast.layers import Layers
 
 
 class TimedShader(ocl.OpenCLShader):
     """A shader (fast by default) with its KernelConfig's `overrides`, its launches timed by
     OpenCL's profiling events (the kernel's own execution: no build, no host work).
-    untested: light kinds whose rows get no blind-spot test (their marks cleared)."""
+    untested: light kinds whose rows get no blind-spot test (their marks cleared); large:
+    whether large triangles are marked (None: as the precision ships)."""
 
     def __init__(self, precision: str = "fast", untested: tuple[str, ...] = (),
-                 **overrides) -> None:
+                 large: bool | None = None, **overrides) -> None:
         super().__init__(None, precision)
         cl = ocl._cl()
         self.queue = cl.CommandQueue(
             self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
         self.overrides = overrides
         self.untested = untested
+        self.large = large
         self.events: list = []
 
     def _bind(self, inputs) -> None:
         fresh = self._inputs is not inputs
         super()._bind(inputs)
-        if fresh and self.untested:
+        if fresh and (self.untested or self.large is not None):
+            large = ocl.marks_large(self.precision) if self.large is None else self.large
+            blind = blind_spot_faces(inputs, large=large)
             kinds = inputs.lights.kinds
-            marks = self._tables["face_lights"]
-            rows = tuple(r for r in self._config.blind_rows if kinds[r] not in self.untested)
-            keep = sum({1 << (r % BITS) for r in rows})  # rows r and r + 32 share a bit
-            blind = BlindSpot(rows, marks & np.uint32(keep))
+            rows = tuple(r for r in blind.rows if kinds[r] not in self.untested)
+            keep = sum({1 << (r % BITS) for r in rows}) | LARGE_BIT  # (r, r + BITS: one bit)
+            blind = BlindSpot(rows, blind.faces & np.uint32(keep), blind.large)
             self._tables["face_lights"] = blind.faces
             self._table_buffers["face_lights"] = self._wrap(blind.faces)
             self._config = ocl.KernelConfig.for_inputs(inputs, self.precision, blind=blind)
@@ -160,9 +165,11 @@ def median_interval(values: list[float], resamples: int = 2000) -> tuple[float, 
 def compare(name: str, width: int, height: int, layers: tuple[str, ...], runs: int,
             precision: str = "fast") -> None:
     work = trace(SCENES[name](width, height))
-    shaders = {"A": TimedShader(precision, blind_spot=False),
-               "A2": TimedShader(precision, blind_spot=False), "B": TimedShader(precision),
-               "P": TimedShader(precision, untested=("directional",))}
+    flipped = not ocl.marks_large(precision)
+    shaders = {"A": TimedShader(precision, blind_spot=False, large=False),
+               "A2": TimedShader(precision, blind_spot=False, large=False),
+               "B": TimedShader(precision), "P": TimedShader(precision, untested=("directional",)),
+               "L": TimedShader(precision, large=flipped)}
     outs = {key: Layers.touched(width, height, layers) for key in shaders}
     for key, shader in shaders.items():
         for _ in range(2):  # build, first launch
@@ -179,10 +186,11 @@ def compare(name: str, width: int, height: int, layers: tuple[str, ...], runs: i
     for key in keys:
         print(f"  {key:>2}: median {statistics.median(times[key]) * 1e3:7.2f} ms, "
               f"min {min(times[key]) * 1e3:7.2f} ms")
+    large = ("L", "B") if flipped else ("B", "L")  # with the large triangles' p, without
     ratios = {f"{key}/{base}": [t / a for t, a in zip(times[key], times[base], strict=True)]
-              for key, base in (("A2", "A"), ("B", "A"), ("P", "A"), ("B", "P"))}
+              for key, base in (("A2", "A"), ("B", "A"), ("P", "A"), ("B", "P"), large)}
     for key, label in (("A2/A", "noise A2/A"), ("B/A", "cost   B/A"), ("P/A", "points P/A"),
-                       ("B/P", "sun    B/P")):
+                       ("B/P", "sun    B/P"), ("/".join(large), f"large  {'/'.join(large)}")):
         r = ratios[key]
         low, high = median_interval(r)
         print(f"  {label}: {statistics.median(r):.3f}x, median's 5-95% {low:.3f}-{high:.3f}, "

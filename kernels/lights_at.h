@@ -46,6 +46,20 @@ typedef struct {
 #endif
 } WideBlock;
 
+#if PC_TESTED
+// The light rows whose test some lane's triangle needs (bit r % BLIND_SPOT_BITS of the host's
+// word for the triangle, at prim + 1: entry 0, a miss, has none), and LARGE_TRIANGLE_BIT
+// where a lane's triangle is large (surface.h). A block inside one triangle reads one.
+PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes prim) {
+    if (all_lanes_equal(prim.v))
+        return face_lights[prim.s[0] + 1];
+    uint lights = 0;
+    for (int k = 0; k < VW; ++k)
+        lights |= face_lights[prim.s[k] + 1];
+    return lights;
+}
+#endif
+
 #if PC_BLIND_SPOT
 // |x| lane by lane and |x|, as comparisons: the built-in fabs is an out-of-line call on
 // PoCL's CPU device even on a scalar, and a call in the light loop spills every vector
@@ -58,17 +72,6 @@ PC_INLINE real abs_real(real x) {
     return x < R(0) ? -x : x;
 }
 
-// The light rows whose test some lane's triangle needs (bit r % BLIND_SPOT_BITS of the host's
-// word for the triangle, at prim + 1: entry 0, a miss, has none). A block inside one
-// triangle reads one.
-PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes prim) {
-    if (all_lanes_equal(prim.v))
-        return face_lights[prim.s[0] + 1];
-    uint lights = 0;
-    for (int k = 0; k < VW; ++k)
-        lights |= face_lights[prim.s[k] + 1];
-    return lights;
-}
 #endif
 
 // Whether the block takes the float64 specular path: some lane's material has a shininess

@@ -5,13 +5,14 @@
 // says which layers besides the beauty the render keeps (the others are not stored: a
 // beauty-only render writes 16 bytes a pixel instead of 80), SHADOWS whether lights are
 // blocked (shadows.h), PHONG_ACCURATE and VW pick the precision and the vector width
-// (real.h), and PC_BLIND_SPOT, PC_NARROW_CONE and PC_WIDE_SPECULAR the float64 parts of a
-// float32 kernel (wide.h).
+// (real.h), and PC_BLIND_SPOT, PC_LARGE_TRIANGLES, PC_NARROW_CONE and PC_WIDE_SPECULAR the
+// float64 parts of a float32 kernel (wide.h).
 //
 // Inputs: the hit buffer, the mesh (float xyz positions and normals, int4 triangles: three
 // vertex indices and a material index, the object index of each triangle), the packed
 // material, light and environment tables, the light rows whose blind-spot test each triangle
-// may need (blind_spot.py; unread without PC_BLIND_SPOT), and the visibility bits of the
+// may need and the large triangles (blind_spot.py; unread without PC_BLIND_SPOT or
+// PC_LARGE_TRIANGLES), and the visibility bits of the
 // shadow-casting lights (a placeholder without SHADOWS).
 // Outputs: planar layers of n floats a channel: beauty RGBA (premultiplied), the four terms
 // RGB, depth, normal, world position, ids (object, material); a layer that is not written gets
@@ -64,7 +65,7 @@ PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, Pho
         __global const float *hit_u, __global const float *hit_v,                          \
         __global const float *positions, __global const float *normals,                    \
         __global const int4 *triangles, __global const int *face_object,                   \
-        __global const uint *face_lights, /* PC_BLIND_SPOT: blind_spot.py's marks */       \
+        __global const uint *face_lights, /* PC_TESTED: blind_spot.py's marks */           \
         __global const real *materials, __constant const real *lights,                     \
         __constant const real *environment, /* tables.py's E_* layout */                   \
         __global const uint *visibility,    /* SHADOWS: words x n, else unused */          \
@@ -95,7 +96,8 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
         // keep through the light loop, measured); the other copy keeps none
         vec3 corners[6];
         vec3 *kept = tested && !all_lanes_equal(prim.v) ? corners : 0;
-        Surface s = surface_at(positions, normals, triangles, prim, u, v, &material, kept);
+        Surface s = surface_at(positions, normals, triangles, prim, u, v, &material, kept,
+                               (tested & LARGE_TRIANGLE_BIT) != 0);
         PhongMaterial m = material_at(materials, material);
         SurfaceSource src = {positions, normals, triangles, hit_prim, hit_u, hit_v, base, n};
         DirectLight direct = direct_light(lights, s, m, src, visibility, tested, kept);
@@ -137,9 +139,9 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
     }
 }
 
-#if PC_BLIND_SPOT
-// A block some of whose lanes' triangles are marked for a light's blind-spot test: a second
-// copy of the code, out of line, with the test. Inlined, or with the test in the light loop
+#if PC_TESTED
+// A block some of whose lanes' triangles are marked for a light's blind-spot test, or as
+// large (surface.h): a second copy of the code, out of line, with the test. Inlined, or with the test in the light loop
 // of the one copy, it cost a scene that never runs it 1.07-1.21x: its registers crowd the
 // light loop every block runs (measured: bench/blind_spot.py, docs/lighting.md).
 __attribute__((noinline)) void shade_tested_block(SHADE_PARAMS, const int base,
@@ -154,7 +156,7 @@ __kernel void shade(SHADE_PARAMS) {
     if (base >= n)  // the grid is rounded up to whole work-groups
         return;
     int_lanes prim = {load_prims(hit_prim, base, n)};
-#if PC_BLIND_SPOT
+#if PC_TESTED
     const uint tested = blind_spot_lights(face_lights, prim);
     // a few blocks: on triangles near a light or its terminator. Marked unlikely: as a plain
     // branch, the block layout around it cost the other blocks 1.02-1.03x (measured)

@@ -91,11 +91,23 @@ PC_INLINE void gather_triangles(__global const float *positions, __global const 
     }
 }
 
+#if PC_WIDE
+// (1 - u - v) a + u b + v c in float64, as the reference computes it from the float32 inputs.
+PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
+    return w3_add(w3_add(w3_scale(widen(a), 1.0 - u - v), w3_scale(widen(b), u)),
+                  w3_scale(widen(c), v));
+}
+#endif
+
 // Position, normal and view vector at each lane's hit; the material index of each lane's
 // triangle into `material`; the corners' positions and normals into `corners` (six), unless 0.
+// large: some lane's triangle is large against its distance from the eye (blind_spot.py's
+// mark, read with PC_LARGE_TRIANGLES): the float32 blend would round p by u times the
+// corners, not the u |p| that the blind-spot test's D (lights_at.h) and v assume, so p is
+// the float64 blend rounded once (u |p| in each component).
 PC_INLINE Surface surface_at(__global const float *positions, __global const float *normals,
                           __global const int4 *triangles, int_lanes prim, realv u, realv v,
-                          int_lanes *material, vec3 *corners) {
+                          int_lanes *material, vec3 *corners, const bool large) {
     vec3 p[3], nv[3];
     gather_triangles(positions, normals, triangles, prim, p, nv, material);
     if (corners)
@@ -105,7 +117,12 @@ PC_INLINE Surface surface_at(__global const float *positions, __global const flo
         }
     vec3 ng = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
     Surface s;
-    s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
+#if PC_LARGE_TRIANGLES
+    if (large)
+        s.p = narrow(wide_barycentric(p[0], p[1], p[2], convert_widev(u), convert_widev(v)));
+    else
+#endif
+        s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
     s.v = v3_safe_normalize(v3_neg(s.p));  // the eye is the origin
     realv *kappa = 0;  // kept only where the blind-spot test may read it
 #if PC_BLIND_SPOT
@@ -120,12 +137,6 @@ PC_INLINE Surface surface_at(__global const float *positions, __global const flo
 typedef struct {
     wvec3 p, n, v;  // as in Surface, in float64
 } WideSurface;
-
-// (1 - u - v) a + u b + v c in float64, as the reference computes it from the float32 inputs.
-PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
-    return w3_add(w3_add(w3_scale(widen(a), 1.0 - u - v), w3_scale(widen(b), u)),
-                  w3_scale(widen(c), v));
-}
 
 // p of every lane in float64, from the same float32 corners and barycentrics; with
 // parts >= 2, n too, and with parts >= 3 v, with float64's own square root and division

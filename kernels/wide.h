@@ -4,11 +4,13 @@
 //                    the float32 position can resolve gets its light geometry (L - p, d, l,
 //                    n.l) in float64, and a directional light near a surface's terminator
 //                    its n.l, for the rows PC_BLIND_SPOT_ROW names (lights_at.h);
+//   PC_LARGE_TRIANGLES 1: blocks on triangles whose corners are large against their
+//                    distance from the eye rebuild p from its float64 blend (surface.h);
 //   PC_NARROW_CONE 1: narrow spot cones are float64 in their penumbra (lights_at.h);
 //   PC_WIDE_SPECULAR 1: blocks of a material whose shininess amplifies float32's rounding of
 //                    r.v beyond the contract compute n, l, v and r.v in float64, and x^sh
 //                    from that r.v (phong.h, power.h).
-// Both are 0 unless the host asks (opencl.KernelConfig); the accurate kernel is float64
+// Each is 0 unless the host asks (opencl.KernelConfig); the accurate kernel is float64
 // throughout and needs neither.
 #ifndef PHONGCAST_WIDE_H
 #define PHONGCAST_WIDE_H
@@ -17,6 +19,9 @@
 
 #ifndef PC_BLIND_SPOT
 #define PC_BLIND_SPOT 0
+#endif
+#ifndef PC_LARGE_TRIANGLES
+#define PC_LARGE_TRIANGLES 0
 #endif
 #ifndef PC_NARROW_CONE
 #define PC_NARROW_CONE 0
@@ -27,9 +32,11 @@
 #ifndef PC_BLIND_SPOT_ROW  // the light-table rows whose test can fire (blind_spot.py): all
 #define PC_BLIND_SPOT_ROW(i) 1
 #endif
-#define PC_WIDE (PC_BLIND_SPOT || PC_NARROW_CONE || PC_WIDE_SPECULAR)
+// the blocks whose triangles the host marks (blind_spot.py) run a second copy of the code
+#define PC_TESTED (PC_BLIND_SPOT || PC_LARGE_TRIANGLES)
+#define PC_WIDE (PC_TESTED || PC_NARROW_CONE || PC_WIDE_SPECULAR)
 #if PHONG_ACCURATE && PC_WIDE
-#error "the accurate kernel is float64 throughout: PC_BLIND_SPOT, PC_NARROW_CONE, PC_WIDE_SPECULAR 0"
+#error "the accurate kernel is float64 throughout: PC_BLIND_SPOT, PC_LARGE_TRIANGLES, PC_NARROW_CONE, PC_WIDE_SPECULAR 0"
 #endif
 
 #if PC_WIDE

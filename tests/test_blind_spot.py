@@ -20,11 +20,13 @@ from phongcast.accuracy import (
     DIRECTIONAL_GRAZING_SLOPE,
     FLOAT32_EPS,
     GRAZING_SLOPE,
+    LARGE_TRIANGLE,
     contract_error,
     contract_floor,
     tolerance,
 )
 from phongcast.blind_spot import (
+    LARGE_BIT,
     blind_light,
     blind_spot_faces,
     blind_spot_rows,
@@ -268,6 +270,45 @@ def test_sun_marks_hold_every_point_that_can_fire():
                 assert not (marked & (np.abs(cosine[:, 0]) > 1.02 * tau)).any()
 
 
+def test_large_marks_hold_every_point_that_needs_them():
+    """blind_spot.c's large-triangle rule, sampled: triangles of every size from 1e-3 to 1e3
+    at distances from 0.1 to 100 from the eye (the origin), some through it. Every triangle
+    with a sampled point where the float32 blend's bound u (|p_0| + 2 sum w_j |p_j| + |p|)
+    exceeds LARGE_TRIANGLE x 4u |p| (|.| the sum of magnitudes) is marked; at every sampled
+    point of an unmarked one, the float32 blend (the kernel's order) is within
+    LARGE_TRIANGLE x 4u |p| of float64's; and the rule is no blanket (triangles a few 1e-3
+    wide are not marked 0.1 or more from the eye)."""
+    rng = np.random.default_rng(17)
+    count, u = 3000, FLOAT32_EPS
+    distance = 10.0 ** rng.uniform(-1, 2, (count, 1, 1))
+    size = 10.0 ** rng.uniform(-3, 3, (count, 1, 1))
+    centre = rng.normal(size=(count, 1, 3))
+    centre *= distance / np.linalg.norm(centre, axis=2, keepdims=True)
+    corners = (centre + size * rng.normal(size=(count, 3, 3))).astype(np.float32)
+    normals = np.tile(np.float32([0.0, 0.0, 1.0]), (3 * count, 1))
+    marked = mark(native_shim(), corners.reshape(-1, 3), normals,
+                  np.arange(3 * count).reshape(count, 3), [], large=True) == LARGE_BIT
+    c = corners.astype(np.float64)
+    w = WEIGHTS
+    p = np.einsum("wc,tck->twk", w, c)
+    norm1 = np.abs(p).sum(axis=2)
+    corner1 = np.abs(c).sum(axis=2)  # (T, 3)
+    blend = corner1[:, None, 0] + 2 * corner1 @ w.T + norm1
+    needs = (blend > LARGE_TRIANGLE * 4 * norm1).any(axis=1)
+    assert not (needs & ~marked).any(), "unmarked triangles need the float64 blend"
+    f = np.float32
+    u32, v32 = w[:, 1].astype(f)[None, :, None], w[:, 2].astype(f)[None, :, None]
+    p32 = (corners[:, None, 0] * ((f(1) - u32) - v32) + corners[:, None, 1] * u32) \
+        + corners[:, None, 2] * v32
+    p64 = np.einsum("wc,tck->twk", np.column_stack([1 - w[:, 1].astype(f) - w[:, 2].astype(f),
+                                                     w[:, 1:].astype(f)]), c)
+    off = np.abs(p32 - p64).sum(axis=2)
+    assert (off[~marked] <= LARGE_TRIANGLE * 4 * u * np.abs(p64[~marked]).sum(axis=2)).all()
+    assert needs.mean() > 0.2 and marked.mean() < 0.9  # the sampling finds both kinds
+    small = size[:, 0, 0] < 2e-3
+    assert not (marked & small & (distance[:, 0, 0] > 0.1)).any()
+
+
 def test_normals_that_cancel_or_vanish_are_marked():
     """Where a triangle's vertex normals blend to zero somewhere (opposite normals at two
     corners: midway between them; one zero normal: at its corner; every normal zero), the
@@ -371,11 +412,27 @@ def test_directional_light_grazing_a_tilted_plane(angle):
 
 
 
-@pytest.mark.xfail(strict=True, reason="open: D = u (4 |p| + |L|) assumes a triangle's corners "
-                   "near its hit points; a plane of 2 triangles 200 wide rounds p by u times its "
-                   "corners (about 100), and auto's float32 specular is off by 1.04e-5 at sh = 5")
 def test_point_light_over_a_very_large_plane():
-    """A point light 1 above a 200-wide plane (two triangles), shininess 5 (float32 in auto)."""
+    """A point light 1 above a 200-wide plane (two triangles), shininess 5 (float32 in auto):
+    the float32 blend of corners 100 units away rounds p by u times the corners, not u |p| as
+    D and v assume. The triangles are marked large, and auto rebuilds p from its float64
+    blend there: within 1e-5 (2.1e-5 off without). Fast keeps the float32 blend: its bound
+    grows by the ratio of that rounding to D's 4u |p|, (3 P / q + 1) / 4 (P the corners'
+    largest |p_j|_1, q the plane's distance from the eye, at most any hit's |p|_1)."""
     point, normal = on_the_plane((0.0, 0.0, 0.0), 0.0)
     light = Light(kind="point", position=tuple(point + normal), intensity=3.0)
-    check(trace_scene(plane_scene((light,), (0.0, 0.0, 0.0), size=200.0, pixels=24)))
+    traced = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0), size=200.0, pixels=24))
+    assert blind_spot_faces(traced.inputs, large=True).large
+    assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
+    assert not KernelConfig.for_inputs(traced.inputs, "fast").large_triangles
+    check(traced, ("auto",))
+    g = traced.geometry
+    corners = g.positions[g.faces].astype(np.float64)
+    largest = np.abs(corners).sum(axis=2).max()
+    distance = abs(float(np.dot(corners[0, 0], normal)))
+    grown = tolerance("fast", traced.inputs) * (3 * largest / distance + 1) / 4
+    ref, fast = traced.shade("numpy"), traced.shade("opencl", "fast")
+    for name in LAYERS:
+        err = contract_error(getattr(fast, name), getattr(ref, name),
+                             contract_floor(traced.inputs))
+        assert err <= grown, f"fast {name}: error {err:.3g} > {grown:.3g}"

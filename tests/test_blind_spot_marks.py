@@ -15,19 +15,22 @@ import pytest
 
 from conftest import trace_scene
 from phongcast import Light, opencl
-from phongcast.blind_spot import BITS, BlindSpot, blind_spot_faces
+from phongcast.blind_spot import BITS, LARGE_BIT, BlindSpot, blind_spot_faces
 from phongcast.layers import Layers
 from test_auto_precision import LIGHTS, scene
 
 LAYERS = ("beauty", *Layers.TERMS, "normal")
 
 
-def every_triangle_marked(inputs) -> BlindSpot:
+def every_triangle_marked(inputs, large: bool, marks) -> BlindSpot:
+    """Every triangle marked for every light; the large triangles as `marks` (the host's
+    blind_spot_faces) marks them."""
     rows = tuple(range(len(inputs.lights.rows)))
     word = np.bitwise_or.reduce([np.uint32(1 << (i % BITS)) for i in rows], initial=0)
-    faces = np.full(len(inputs.geometry.faces) + 1, word, np.uint32)
+    computed = marks(inputs, large)
+    faces = (computed.faces & np.uint32(LARGE_BIT)) | word
     faces[0] = 0  # a miss
-    return BlindSpot(rows, faces)
+    return BlindSpot(rows, faces, computed.large)
 
 
 def scenes():
@@ -56,7 +59,9 @@ def test_every_triangle_marked_gives_the_same_bits(name, precision, monkeypatch)
     marks = blind_spot_faces(traced.inputs)
     assert 0 < np.count_nonzero(marks.faces) < len(marks.faces) - 1, "marks some, not all"
     computed = traced.shade("opencl", precision)
-    monkeypatch.setattr(opencl, "blind_spot_faces", every_triangle_marked)
+    real = blind_spot_faces  # every_triangle_marked's, not the patched one
+    monkeypatch.setattr(opencl, "blind_spot_faces",
+                        lambda inputs, large=False: every_triangle_marked(inputs, large, real))
     traced.inputs = copy.copy(traced.inputs)  # a new binding: the marks are taken again
     everywhere = traced.shade("opencl", precision)
     for layer in LAYERS:

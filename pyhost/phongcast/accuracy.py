@@ -65,6 +65,14 @@ GRAZING_SLOPE = 64 * FLOAT32_EPS
 # 0.097 where kappa = 1 (5.6 degrees either side of the terminator). tests/test_kernel_units.py
 # holds float32's n.l to E and 8u; phongcast.blind_spot marks the triangles where it can fire.
 N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
+# D's 4u |p| is the float32 blend's rounding of p where a triangle's corners are about as far
+# from the eye as its points: the blend rounds by up to u (|p_0| + 2 sum_j w_j |p_j| + |p|)
+# <= u (3 P + |p|), P = max_j |p_j| (|.| the sum of the magnitudes). That stays within 5/4 of
+# 4u |p|, leaving one light's term within about 5/4 x 112u = 140u (below 168u = 1e-5), where
+# P <= LARGE_TRIANGLE |p| on the whole triangle; elsewhere (a floor or wall of a few large
+# triangles, seen from near it) `auto` takes p from its float64 blend, rounded once: u |p|
+# (kernels/surface.h, phongcast.blind_spot marks the triangles).
+LARGE_TRIANGLE = 4 / 3
 _SUN_SCALE = 1 / (N_DOT_L_SHARE - 8 * FLOAT32_EPS) + 1
 DIRECTIONAL_GRAZING_SLOPE = 3 * FLOAT32_EPS * _SUN_SCALE
 DIRECTIONAL_GRAZING_FLOOR = 4 * FLOAT32_EPS * _SUN_SCALE

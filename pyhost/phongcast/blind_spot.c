@@ -18,14 +18,17 @@ struct pc_blind_light {
 };
 
 /* The slopes as reciprocals: 1 / B (B = BLIND_SPOT_SLOPE / u) and 1 / G (G = GRAZING_SLOPE /
- * u), powers of two, so that x * (1 / B) is x / B exactly; 4 SPARE; and a directional light's
- * SPARE DIRECTIONAL_GRAZING_SLOPE and SPARE DIRECTIONAL_GRAZING_FLOOR. */
+ * u), powers of two, so that x * (1 / B) is x / B exactly; 4 SPARE; a directional light's
+ * SPARE DIRECTIONAL_GRAZING_SLOPE and SPARE DIRECTIONAL_GRAZING_FLOOR; SPARE / LARGE_TRIANGLE
+ * and the bit of a large triangle (0: none is looked for). */
 struct pc_blind_rule {
     double inv_slope_d;
     double inv_slope_h;
     double corner_scale;
     double sun_slope;
     double sun_floor;
+    double large_ratio;
+    unsigned large_bit;
 };
 
 /* Plain minimum and maximum (minsd, maxsd), which may drop a NaN: a triangle or light with a
@@ -180,9 +183,45 @@ static int marked(struct corners* k, const struct pc_blind_light* light,
     return !clear_d;
 }
 
+/* Whether the triangle is large against its distance from the eye (the origin): the float32
+ * blend of its corners rounds p by up to u (|p_0| + 2 sum_j w_j |p_j| + |p|) <= u (3 P + |p|)
+ * (|.| the sum of the components' magnitudes, P = max_j |p_j|), which D takes as 4u |p|;
+ * within LARGE_TRIANGLE times that where P <= q / (SPARE / LARGE_TRIANGLE) (blind_spot.py), q a
+ * lower bound of |p| on the triangle: the least of s.p_j over the corners (s the signs of the
+ * centroid's components: |p| >= s.p, linear), or |p|'s own length's lower bounds, the distance
+ * to the triangle's plane and to the centroid less the radius. */
+static int large(struct corners* k, const struct pc_blind_rule* rule) {
+    double largest = 0.0, q, sign[3], e1[3], e2[3], ng[3], area2;
+    int j, c;
+    if (!k->finite) return 1;
+    if (!k->centred) centre(k);
+    for (c = 0; c < 3; c++) {
+        sign[c] = k->centroid[c] < 0 ? -1.0 : 1.0;
+        e1[c] = k->p[1][c] - k->p[0][c];
+        e2[c] = k->p[2][c] - k->p[0][c];
+    }
+    q = sign[0] * k->p[0][0] + sign[1] * k->p[0][1] + sign[2] * k->p[0][2];
+    for (j = 0; j < 3; j++) {
+        largest = high_of(largest, abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]));
+        q = low_of(q, sign[0] * k->p[j][0] + sign[1] * k->p[j][1] + sign[2] * k->p[j][2]);
+    }
+    ng[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    ng[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    ng[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    area2 = __builtin_sqrt(ng[0] * ng[0] + ng[1] * ng[1] + ng[2] * ng[2]);
+    if (area2 > 0)
+        q = high_of(q, abs_of(ng[0] * k->p[0][0] + ng[1] * k->p[0][1] + ng[2] * k->p[0][2]) /
+                           area2);
+    q = high_of(q, __builtin_sqrt(k->centroid[0] * k->centroid[0] +
+                                  k->centroid[1] * k->centroid[1] +
+                                  k->centroid[2] * k->centroid[2]) -
+                       k->radius);
+    return largest * rule->large_ratio > q;
+}
+
 /* For each triangle f of [first, last) (faces: vertex indices into positions and normals,
  * each n x 3 row-major float32), out[f] = the OR of the bits of the `count` lights whose test
- * can fire on it. */
+ * can fire on it, and rule->large_bit where it is large. */
 void pc_blind_spot_marks(const float* positions, const float* normals, const int* faces,
                          long first, long last, const struct pc_blind_light* lights, int count,
                          const struct pc_blind_rule* rule, unsigned* out) {
@@ -194,6 +233,7 @@ void pc_blind_spot_marks(const float* positions, const float* normals, const int
         load_corners(positions, normals, faces + 3 * f, rule->corner_scale, &k);
         for (l = 0; l < count; l++)
             if (marked(&k, lights + l, rule)) word |= lights[l].bits;
+        if (rule->large_bit && large(&k, rule)) word |= rule->large_bit;
         out[f] = word;
     }
 }

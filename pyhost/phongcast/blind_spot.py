@@ -6,7 +6,7 @@ resolve a point or spot light, by the bound D = u (4 |p| + |L|) of the offset L 
 (|.| the sum of the components' magnitudes): where B u d < D, B = BLIND_SPOT_SLOPE / u = 16,
 or where G u |h| < D (h > -2D), G = GRAZING_SLOPE / u = 64, h = n.(L - p) the light's height
 above the tangent plane. The kernel runs that test only for the lights some lane's triangle
-is marked for here (a bit a light-table row, row r at bit r % 32), and a block whose
+is marked for here (a bit a light-table row, row r at bit r % 31), and a block whose
 triangles are all clear of a light shades it as if there were no test at all; a light no
 triangle is marked for has no test compiled in.
 
@@ -37,6 +37,15 @@ of whose n_i.l lie beyond SPARE (S + F m), on one side, is clear (SPARE covers t
 float32's rounding of kappa). A wall or floor the light is well above or below is clear; on a
 smooth mesh, the triangles along the light's terminator are marked.
 
+Large triangles (precision auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
+rounding of p as 4u |p|, but it is up to u (3 P + |p|), P = max_j |p_j|: where P exceeds
+LARGE_TRIANGLE (4/3) times |p| at some point of the triangle, the triangle gets LARGE_BIT
+(a bit of its own beside the light rows'), and a block on it rebuilds p from its float64
+blend. |p| is bounded below on the triangle by the least s.p_j over the corners (s the signs
+of the centroid's components; |p| >= s.p, and s.p is linear), by the distance to its plane
+and by the distance to its centroid less its radius; SPARE to spare. The benchmark's wall
+(two triangles 40 wide, 4.7 from the eye) is large; its sphere's triangles are not.
+
 The rule runs in C, blind_spot.c in the packet tracer's native library (float64, in the order
 of operations above; ranges of triangles on every core): 13-29 ns a triangle and point light
 on one core. Where that library is unavailable (embreex's loop traces: PacketWarning, or
@@ -59,6 +68,7 @@ from .accuracy import (
     DIRECTIONAL_GRAZING_SLOPE,
     FLOAT32_EPS,
     GRAZING_SLOPE,
+    LARGE_TRIANGLE,
 )
 from .cores import cores
 from .embree import packet_tracer, run_threads
@@ -69,7 +79,8 @@ SPARE = 1.01  # the margin for float32's rounding of h, d and p
 # 13-29 ns a triangle and point light on one core at every bind, so about 10 ms on two cores
 # here (bench/marks.py; docs/lighting.md has the figures)
 LARGEST = 1 << 20
-BITS = 32  # light-table row r is bit r % BITS of a triangle's word (kernels/lights_at.h)
+BITS = 31  # light-table row r is bit r % BITS of a triangle's word (kernels/lights_at.h)
+LARGE_BIT = 1 << BITS  # a large triangle (kernels/surface.h)
 # below this many triangles a bind marks on one thread: a thread's start costs more
 THREADED = 1 << 14
 
@@ -86,17 +97,24 @@ class BlindLight(ctypes.Structure):
 
 
 class BlindRule(ctypes.Structure):
-    """struct pc_blind_rule of blind_spot.c: 1 / B, 1 / G, the corners' 4 SPARE, and a
-    directional light's S and F spared."""
+    """struct pc_blind_rule of blind_spot.c: 1 / B, 1 / G, the corners' 4 SPARE, a
+    directional light's S and F spared, SPARE / LARGE_TRIANGLE and the bit of a large
+    triangle (0: not looked for)."""
 
-    _fields_ = [(name, ctypes.c_double) for name in
-                ("inv_slope_d", "inv_slope_h", "corner_scale", "sun_slope", "sun_floor")]
+    _fields_ = [*((name, ctypes.c_double) for name in
+                  ("inv_slope_d", "inv_slope_h", "corner_scale", "sun_slope", "sun_floor",
+                   "large_ratio")), ("large_bit", ctypes.c_uint)]
 
 
 SLOPE_D, SLOPE_H = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS  # 16 and 64
-# powers of two: x * (1 / B) is x / B exactly
-RULE = BlindRule(1 / SLOPE_D, 1 / SLOPE_H, 4 * SPARE, SPARE * DIRECTIONAL_GRAZING_SLOPE,
-                 SPARE * DIRECTIONAL_GRAZING_FLOOR)
+
+
+def rule(large: bool) -> BlindRule:
+    """The rule's constants; large: whether large triangles are marked (LARGE_BIT)."""
+    # powers of two: x * (1 / B) is x / B exactly
+    return BlindRule(1 / SLOPE_D, 1 / SLOPE_H, 4 * SPARE, SPARE * DIRECTIONAL_GRAZING_SLOPE,
+                     SPARE * DIRECTIONAL_GRAZING_FLOOR, SPARE / LARGE_TRIANGLE,
+                     LARGE_BIT if large else 0)
 
 
 def blind_light(position: np.ndarray, bits: int) -> BlindLight:
@@ -128,35 +146,41 @@ def rule_light(inputs: ShadingInputs, row: int, bits: int) -> BlindLight:
 class BlindSpot:
     """rows: the light-table rows whose test can fire somewhere (the rest have none compiled
     in); faces: (F + 1,) uint32, entry f + 1 the bits of the rows triangle f needs the test
-    for, entry 0 (a miss, prim = -1) none."""
+    for and LARGE_BIT where it is large, entry 0 (a miss, prim = -1) none; large: whether
+    any triangle is."""
 
     rows: tuple[int, ...]
     faces: np.ndarray
+    large: bool = False
 
 
-def blind_spot_faces(inputs: ShadingInputs) -> BlindSpot:
+def blind_spot_faces(inputs: ShadingInputs, large: bool = False) -> BlindSpot:
+    """The marks of these inputs' triangles; large: large triangles marked too (auto)."""
     rows = tuple(range(len(inputs.lights.rows)))
     g = inputs.geometry
     faces = np.zeros(len(g.faces) + 1, np.uint32)
-    if not rows or not len(g.faces):
+    if not rows or not len(g.faces):  # without lights p's rounding is in no term
         return BlindSpot((), faces)
     every = int(np.bitwise_or.reduce([1 << (i % BITS) for i in rows]))
     tracer = packet_tracer()
     if len(g.faces) * len(rows) > LARGEST or tracer is None:
-        faces[1:] = every
-        return BlindSpot(rows, faces)
+        faces[1:] = every | (LARGE_BIT if large else 0)
+        return BlindSpot(rows, faces, large)
     lights_at = [rule_light(inputs, i, 1 << (i % BITS)) for i in rows]
-    faces[1:] = mark(tracer.shim, g.positions, g.normals, g.faces, lights_at)
-    # (rows r and r + 32 share a bit: either marked, both get the test)
+    faces[1:] = mark(tracer.shim, g.positions, g.normals, g.faces, lights_at, large=large)
+    # (rows r and r + BITS share a bit: either marked, both get the test)
     found = int(np.bitwise_or.reduce(faces))
-    return BlindSpot(tuple(i for i in rows if found & (1 << (i % BITS))), faces)
+    return BlindSpot(tuple(i for i in rows if found & (1 << (i % BITS))), faces,
+                     bool(found & LARGE_BIT))
 
 
 def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: np.ndarray,
-         lights: list[BlindLight], threads: int | None = None) -> np.ndarray:
+         lights: list[BlindLight], threads: int | None = None, large: bool = False
+         ) -> np.ndarray:
     """(F,) uint32: for each triangle (faces (F, 3) into positions and vertex normals (V, 3)
-    float32), the OR of the bits of the lights whose test can fire on it, by blind_spot.c on
-    `threads` threads (every core by default) taking a range of triangles each."""
+    float32), the OR of the bits of the lights whose test can fire on it, and LARGE_BIT
+    where it is large if `large`, by blind_spot.c on `threads` threads (every core by
+    default) taking a range of triangles each."""
     positions = np.ascontiguousarray(positions, dtype=np.float32)
     normals = np.ascontiguousarray(normals, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32)
@@ -165,11 +189,12 @@ def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: n
     out = np.empty(count, np.uint32)
     threads = max(1, min(threads or cores(), -(-count // THREADED)))
     bounds = [count * i // threads for i in range(threads + 1)]
+    constants = rule(large)
 
     def work(i: int) -> None:
         shim.pc_blind_spot_marks(positions.ctypes.data, normals.ctypes.data, faces.ctypes.data,
                                  bounds[i], bounds[i + 1], table, len(lights),
-                                 ctypes.byref(RULE), out.ctypes.data)
+                                 ctypes.byref(constants), out.ctypes.data)
 
     run_threads(work, threads)
     return out

@@ -29,7 +29,7 @@ from .accuracy import (
     highlight_cutoff,
     max_shininess,
 )
-from .blind_spot import BITS, BlindSpot, blind_spot_faces
+from .blind_spot import BITS, LARGE_BIT, BlindSpot, blind_spot_faces
 from .choices import PRECISIONS
 from .cores import cores, limited
 from .errors import OpenCLError
@@ -173,6 +173,7 @@ class KernelConfig:
     narrow_cone: bool = False  # float64 penumbra of spot cones narrower than 1 / NARROW_CONE
     wide_specular: bool = False  # float64 specular path above WIDE_SHININESS
     blind_rows: tuple[int, ...] = ()  # the light-table rows whose blind-spot test can fire
+    large_triangles: bool = False  # p from its float64 blend on large triangles (auto)
 
     @classmethod
     def for_inputs(cls, inputs: ShadingInputs, precision: str,
@@ -181,18 +182,20 @@ class KernelConfig:
         """The program these inputs need: in float32 kernels, the blind-spot test for the
         lights it can fire for (blind_spot.py; `blind`, if given, is its result for these
         inputs) and the float64 cone of narrow spots; the float64 specular
-        path in `auto` for a scene using a shininess above WIDE_SHININESS."""
+        path in `auto` for a scene using a shininess above WIDE_SHININESS, and p from its
+        float64 blend on large triangles in `auto` (blind_spot.py)."""
         counts = tuple(inputs.lights.counts[kind] for kind in LIGHT_KINDS)
         if precision == "accurate":
-            rows: tuple[int, ...] = ()
+            blind = BlindSpot((), np.zeros(1, np.uint32))
         else:
-            rows = (blind or blind_spot_faces(inputs)).rows
+            blind = blind or blind_spot_faces(inputs, large=marks_large(precision))
+        rows = blind.rows
         narrow = precision != "accurate" and any(
             kind == "spot" and row[L_INV_CONE_WIDTH] > NARROW_CONE
             for kind, row in zip(inputs.lights.kinds, inputs.lights.rows, strict=True))
         return cls(counts, precision, layers, blind_spot=bool(rows), narrow_cone=narrow,
                    wide_specular=precision == "auto" and max_shininess(inputs) > WIDE_SHININESS,
-                   blind_rows=rows)
+                   blind_rows=rows, large_triangles=blind.large)
 
     def options(self) -> list[str]:
         counts = [f"-DN_{kind.upper()}={count}"
@@ -201,7 +204,9 @@ class KernelConfig:
                   for name in Layers.ALL if name != "beauty"]
         tested = "||".join(f"(i)=={row}" for row in self.blind_rows) or "0"
         wide = [f"-DPC_BLIND_SPOT={int(self.blind_spot)}", f"-DPC_BLIND_SPOT_ROW(i)=({tested})",
-                f"-DBLIND_SPOT_BITS={BITS}", f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
+                f"-DBLIND_SPOT_BITS={BITS}", f"-DLARGE_TRIANGLE_BIT={LARGE_BIT}u",
+                f"-DPC_LARGE_TRIANGLES={int(self.large_triangles)}",
+                f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
                 f"-DPC_WIDE_SPECULAR={int(self.wide_specular)}",
                 f"-DUNIT_ROUNDOFF={FLOAT32_EPS!r}", f"-DBLIND_SPOT_SLOPE={BLIND_SPOT_SLOPE!r}",
                 f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}",
@@ -211,6 +216,11 @@ class KernelConfig:
                 f"-DWIDE_SHININESS={WIDE_SHININESS!r}"]
         return [*counts, *writes, *shadow_options(self.shadow_slots), *wide,
                 *common_options(self.precision)]
+
+
+def marks_large(precision: str) -> bool:
+    """Whether large triangles are marked (blind_spot.py): in auto, which holds 1e-5."""
+    return precision == "auto"
 
 
 def shadow_options(slots: tuple[int, ...]) -> list[str]:
@@ -387,7 +397,8 @@ class OpenCLShader:
             self._tables = {name: np.ascontiguousarray(a, dtype=self.real) for name, a in (
                 ("materials", materials), ("lights", lights), ("environment", environment))}
         # the triangles' blind-spot marks (blind_spot.py): lights-dependent, with the tables
-        blind = blind_spot_faces(inputs) if self.precision != "accurate" else None
+        blind = (blind_spot_faces(inputs, large=marks_large(self.precision))
+                 if self.precision != "accurate" else None)
         self._tables["face_lights"] = (blind.faces if blind is not None
                                        else np.zeros(1, np.uint32))
         self._table_buffers = {name: self._wrap(a) for name, a in self._tables.items()}
