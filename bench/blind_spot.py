@@ -14,11 +14,12 @@ without). Only the kernel is timed (OpenCL profiling events: no compilation, no 
 after two untimed launches; each round launches the five in a rotating order, so the
 machine's drift falls on all alike. A2 / A is the noise: what the same program measures
 against itself; B / A is the test's cost, B / P the directional lights' share of it, and
-L / B (fast) or B / L (auto) what the large triangles' float64 p costs. Each ratio is the median over the rounds of the round's ratio, with the
-5th-95th percentile of the rounds' ratios (the spread of one measurement) and the 5th-95th
-percentile of that median over 2,000 resamplings of the rounds (bootstrap: how far the median
-itself moves by chance). B / A is within the noise when its median lies in A2 / A's bootstrap
-interval. --precision auto: the same with auto's programs. Scenes:
+L / B (fast) or B / L (auto) what the large triangles' float64 p costs. Each ratio is the
+median over the rounds of the round's ratio, with the 5th-95th percentile of the rounds'
+ratios (the spread of one measurement) and the 5th-95th percentile of that median over 2,000
+resamplings of the rounds (bootstrap: how far the median itself moves by chance). B / A is
+within the noise when its median lies in A2 / A's bootstrap interval. --precision auto: the
+same with auto's programs. Scenes:
   benchmark  bench/workloads.py's covering scene (4 lights: directional, 2 point, spot);
   wall       the same wall and lights without the sphere: flat and clear of every light,
              so the program is built without the test (B is A's program);
