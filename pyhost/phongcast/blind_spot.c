@@ -194,16 +194,19 @@ static int large(struct corners* k, const struct pc_blind_rule* rule) {
     double largest = 0.0, q, sign[3], e1[3], e2[3], ng[3], area2;
     int j, c;
     if (!k->finite) return 1;
-    if (!k->centred) centre(k);
-    for (c = 0; c < 3; c++) {
-        sign[c] = k->centroid[c] < 0 ? -1.0 : 1.0;
-        e1[c] = k->p[1][c] - k->p[0][c];
-        e2[c] = k->p[2][c] - k->p[0][c];
-    }
+    for (c = 0; c < 3; c++) /* the centroid's signs: of the corners' sum */
+        sign[c] = k->p[0][c] + k->p[1][c] + k->p[2][c] < 0 ? -1.0 : 1.0;
     q = sign[0] * k->p[0][0] + sign[1] * k->p[0][1] + sign[2] * k->p[0][2];
     for (j = 0; j < 3; j++) {
         largest = high_of(largest, abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]));
         q = low_of(q, sign[0] * k->p[j][0] + sign[1] * k->p[j][1] + sign[2] * k->p[j][2]);
+    }
+    largest *= rule->large_ratio;
+    if (largest <= q) return 0; /* a small triangle: decided by the corners alone */
+    if (!k->centred) centre(k);
+    for (c = 0; c < 3; c++) {
+        e1[c] = k->p[1][c] - k->p[0][c];
+        e2[c] = k->p[2][c] - k->p[0][c];
     }
     ng[0] = e1[1] * e2[2] - e1[2] * e2[1];
     ng[1] = e1[2] * e2[0] - e1[0] * e2[2];
@@ -216,7 +219,7 @@ static int large(struct corners* k, const struct pc_blind_rule* rule) {
                                   k->centroid[1] * k->centroid[1] +
                                   k->centroid[2] * k->centroid[2]) -
                        k->radius);
-    return largest * rule->large_ratio > q;
+    return largest > q;
 }
 
 /* For each triangle f of [first, last) (faces: vertex indices into positions and normals,
