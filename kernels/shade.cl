@@ -79,7 +79,7 @@ PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, Pho
         out_specular, out_ambient, out_emissive, out_depth, out_normal, out_position, out_id
 
 // One block of VW pixels from `base`, its lanes' triangles `prim`; `tested` as in
-// ADD_LIGHTS_OF.
+// ADD_LIGHTS_OF, with LARGE_TRIANGLE_BIT where a lane's triangle is large (surface.h).
 PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const uint tested) {
     maskv hit = convert_maskv(prim.v >= 0);
     vec3 background = row_vec3(environment, E_BACKGROUND);  // premultiplied: 0 if transparent
@@ -158,7 +158,8 @@ __kernel void shade(SHADE_PARAMS) {
     int_lanes prim = {load_prims(hit_prim, base, n)};
 #if PC_TESTED
     const uint tested = blind_spot_lights(face_lights, prim);
-    // a few blocks: on triangles near a light or its terminator. Marked unlikely: as a plain
+    // a few blocks: on triangles near a light or its terminator (and, in auto, on large
+    // triangles: a wall's or floor's, which can be many). Marked unlikely: as a plain
     // branch, the block layout around it cost the other blocks 1.02-1.03x (measured)
     if (__builtin_expect(tested != 0, 0)) {
         shade_tested_block(SHADE_ARGS, base, prim.v, tested);
