@@ -12,6 +12,9 @@ typedef struct {
     vec3 p;  // position, camera-relative (the eye is the origin)
     vec3 n;  // unit shading normal, on the viewer's side
     vec3 v;  // unit vector to the viewer
+#if PC_BLIND_SPOT
+    realv kappa;  // 1 / |N|, N the blend of the vertex normals (interpolate_normal)
+#endif
 } Surface;
 
 // Where a block's float32 inputs are: the float64 paths (wide.h) read them again, in the few
@@ -33,13 +36,20 @@ PC_INLINE vec3 position_from_barycentrics(vec3 p0, vec3 p1, vec3 p2, realv u, re
 
 // The vertex normals blended with the same weights and normalized; where they cancel (a
 // zero sum), the geometric normal ng stands in, normalized only in a block that needs it.
-PC_INLINE vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng) {
+// kappa, unless 0: 1 / |N| of the blend N (1 where it cancels), the factor by which the
+// blend's rounding grows in the unit normal (the blind-spot test of directional lights,
+// lights_at.h).
+PC_INLINE vec3 interpolate_normal(vec3 n0, vec3 n1, vec3 n2, realv u, realv v, vec3 ng,
+                                  realv *kappa) {
     vec3 n = position_from_barycentrics(n0, n1, n2, u, v);
     realv len2 = v3_dot(n, n);
     maskv cancelled = len2 <= R(0);
     if (any_lane(cancelled))
         n = v3_pick(cancelled, v3_safe_normalize(ng), n);
-    return v3_scale(n, rsqrt_lanes(pick(cancelled, (realv)(R(1)), len2)));
+    realv inv_length = rsqrt_lanes(pick(cancelled, (realv)(R(1)), len2));
+    if (kappa)
+        *kappa = inv_length;
+    return v3_scale(n, inv_length);
 }
 
 // Two-sided lighting: where the viewer sees the back of the triangle (ng.v < 0), the normal
@@ -81,11 +91,23 @@ PC_INLINE void gather_triangles(__global const float *positions, __global const 
     }
 }
 
+#if PC_WIDE
+// (1 - u - v) a + u b + v c in float64, as the reference computes it from the float32 inputs.
+PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
+    return w3_add(w3_add(w3_scale(widen(a), 1.0 - u - v), w3_scale(widen(b), u)),
+                  w3_scale(widen(c), v));
+}
+#endif
+
 // Position, normal and view vector at each lane's hit; the material index of each lane's
 // triangle into `material`; the corners' positions and normals into `corners` (six), unless 0.
+// large: some lane's triangle is large against its distance from the eye (blind_spot.py's
+// mark, read with PC_LARGE_TRIANGLES): the float32 blend would round p by u times the
+// corners, not the u |p| that the blind-spot test's D (lights_at.h) and v assume, so p is
+// the float64 blend rounded once (u |p| in each component).
 PC_INLINE Surface surface_at(__global const float *positions, __global const float *normals,
                           __global const int4 *triangles, int_lanes prim, realv u, realv v,
-                          int_lanes *material, vec3 *corners) {
+                          int_lanes *material, vec3 *corners, const bool large) {
     vec3 p[3], nv[3];
     gather_triangles(positions, normals, triangles, prim, p, nv, material);
     if (corners)
@@ -95,9 +117,18 @@ PC_INLINE Surface surface_at(__global const float *positions, __global const flo
         }
     vec3 ng = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
     Surface s;
-    s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
+#if PC_LARGE_TRIANGLES
+    if (large)
+        s.p = narrow(wide_barycentric(p[0], p[1], p[2], convert_widev(u), convert_widev(v)));
+    else
+#endif
+        s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
     s.v = v3_safe_normalize(v3_neg(s.p));  // the eye is the origin
-    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, ng);
+    realv *kappa = 0;  // kept only where the blind-spot test may read it
+#if PC_BLIND_SPOT
+    kappa = &s.kappa;
+#endif
+    vec3 n = interpolate_normal(nv[0], nv[1], nv[2], u, v, ng, kappa);
     s.n = face_forward(n, ng, s.v);
     return s;
 }
@@ -106,12 +137,6 @@ PC_INLINE Surface surface_at(__global const float *positions, __global const flo
 typedef struct {
     wvec3 p, n, v;  // as in Surface, in float64
 } WideSurface;
-
-// (1 - u - v) a + u b + v c in float64, as the reference computes it from the float32 inputs.
-PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
-    return w3_add(w3_add(w3_scale(widen(a), 1.0 - u - v), w3_scale(widen(b), u)),
-                  w3_scale(widen(c), v));
-}
 
 // p of every lane in float64, from the same float32 corners and barycentrics; with
 // parts >= 2, n too, and with parts >= 3 v, with float64's own square root and division

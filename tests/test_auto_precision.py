@@ -7,6 +7,7 @@ float64."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +25,9 @@ from phongcast.accuracy import (
     fast_tolerance,
     tolerance,
 )
+from phongcast.blind_spot import LARGE_BIT, blind_spot_faces
 from phongcast.layers import Layers
-from phongcast.opencl import KernelConfig
+from phongcast.opencl import VECTOR_WIDTH, KernelConfig
 
 LAYERS = ("beauty", *Layers.TERMS, "normal")
 
@@ -105,16 +107,19 @@ def test_narrow_spot_cones(inner, outer):
 
 def test_the_program_follows_the_scene():
     """The float64 parts are compiled in only where the scene asks: no specular path at
-    shininess up to the threshold, no blind-spot test without point or spot lights, no
-    narrow-cone path without a spot narrower than 1 / NARROW_CONE, and neither in fast
-    (specular) or accurate (none of them)."""
-    def config(shininess, lights, precision="auto"):
-        return KernelConfig.for_inputs(trace_scene(scene(shininess, lights, size=4)).inputs,
-                                       precision)
+    shininess up to the threshold, no blind-spot test where no light can need it (a
+    directional light over the plane alone), no narrow-cone path without a spot narrower than
+    1 / NARROW_CONE, and neither in fast (specular) or accurate (none of them)."""
+    def config(shininess, lights, precision="auto", objects=None):
+        built = scene(shininess, lights, size=4)
+        if objects is not None:
+            built = replace(built, objects=built.objects[objects:])
+        return KernelConfig.for_inputs(trace_scene(built).inputs, precision)
     directional = (LIGHTS[1],)
     assert not config((6.4, 1.0), directional).wide_specular
     assert config((6.6, 1.0), directional).wide_specular
-    assert not config((6.6, 1.0), directional).blind_spot
+    assert config((6.6, 1.0), directional).blind_rows == (0,)  # the sphere's terminator
+    assert not config((6.6, 1.0), directional, objects=1).blind_spot  # the plane alone
     assert config((1.0, 1.0), LIGHTS).blind_spot
     assert config((1.0, 1.0), LIGHTS, "fast").blind_spot
     assert not config((100.0, 1.0), LIGHTS, "fast").wide_specular
@@ -127,11 +132,19 @@ def test_the_program_follows_the_scene():
 
 
 def test_auto_is_fast_where_float32_holds():
-    """At shininess up to the threshold auto is the fast program itself: the same pixels."""
+    """At shininess up to the threshold auto is the fast program itself, but in the blocks on
+    large triangles (blind_spot.py: the plane here), which auto shades from p's float64
+    blend: the same pixels in every other block, and the plane's within 1e-5."""
     traced = trace_scene(scene((6.0, 2.0), LIGHTS))
     auto, fast = traced.shade("opencl", "auto"), traced.shade("opencl", "fast")
+    marks = blind_spot_faces(traced.inputs, large=True).faces[traced.hits.prim + 1]
+    blocks = (marks.reshape(-1, VECTOR_WIDTH) & LARGE_BIT).any(axis=1)
+    plain = ~np.repeat(blocks, VECTOR_WIDTH).reshape(traced.hits.height, traced.hits.width)
+    assert 0.1 < plain.mean() < 0.9  # the sphere's blocks, and the plane's
     for name in LAYERS:
-        np.testing.assert_array_equal(getattr(auto, name), getattr(fast, name), err_msg=name)
+        a, f = getattr(auto, name), getattr(fast, name)
+        np.testing.assert_array_equal(a[plain], f[plain], err_msg=name)
+    check_auto(traced)
 
 
 unit = st.floats(0, 1)

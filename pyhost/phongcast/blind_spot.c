@@ -1,26 +1,34 @@
-/* blind_spot.c: which triangles fast mode's blind-spot test can fire on, for which point and
- * spot lights, for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
+/* blind_spot.c: which triangles fast mode's blind-spot test can fire on, for which lights,
+ * for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
  * explains it). Built into the same library as embree_packets.c (it needs nothing of Embree)
  * and called through ctypes, which releases the GIL: Python threads mark ranges of triangles
  * side by side. In float64, in the order of operations the derivation writes them; no libc.
  */
 
-/* A point or spot light as the rule sees it (blind_spot.py computes the light's part):
- * its position (float32's value, in float64), size = SPARE |L|, near = 5 size / (B - 4 sqrt 3)
- * (d at least near cannot be in the near case), and its bits in a triangle's word. */
+/* A light as the rule sees it (blind_spot.py computes the light's part): for a point or spot
+ * light its position (float32's value, in float64), size = SPARE |L|, near = 5 size / (B -
+ * 4 sqrt 3) (d at least near cannot be in the near case); for a directional one (directional
+ * 1) the unit vector l towards it in `position`; and its bits in a triangle's word. */
 struct pc_blind_light {
     double position[3];
     double size;
     double near;
     unsigned bits;
+    int directional;
 };
 
 /* The slopes as reciprocals: 1 / B (B = BLIND_SPOT_SLOPE / u) and 1 / G (G = GRAZING_SLOPE /
- * u), powers of two, so that x * (1 / B) is x / B exactly; and 4 SPARE. */
+ * u), powers of two, so that x * (1 / B) is x / B exactly; 4 SPARE; a directional light's
+ * SPARE DIRECTIONAL_GRAZING_SLOPE and SPARE DIRECTIONAL_GRAZING_FLOOR; SPARE / LARGE_TRIANGLE
+ * and the bit of a large triangle (0: none is looked for). */
 struct pc_blind_rule {
     double inv_slope_d;
     double inv_slope_h;
     double corner_scale;
+    double sun_slope;
+    double sun_floor;
+    double large_ratio;
+    unsigned large_bit;
 };
 
 /* Plain minimum and maximum (minsd, maxsd), which may drop a NaN: a triangle or light with a
@@ -107,15 +115,35 @@ static int above(const double g[6], const double slack[6], double inv_slope, dou
     return least > 0;
 }
 
-/* Whether the test can fire on the triangle for the light: first with the corners' largest D
- * (one bound a triangle), then, where that leaves it undecided, with D's blend over the
- * triangle. */
+/* Whether a directional light's test can fire on the triangle: it fires where float32's |n.l|
+ * < S kappa + F (kappa = 1 / |N|), which needs |N.l| < S + F |N| <= S + F m, m = max |n_i|
+ * (|N| <= sum w_i |n_i|); N.l = sum w_i n_i.l is linear in the weights, so the corners' n_i.l
+ * bound it on the whole triangle: clear where all of them lie beyond S + F m, on one side. */
+static int sun_marked(const struct corners* k, const double* l,
+                      const struct pc_blind_rule* rule) {
+    double m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0, low, high, least;
+    int i;
+    if (!k->finite) return 1;
+    least = rule->sun_slope + rule->sun_floor * m;
+    low = high = k->n[0][0] * l[0] + k->n[0][1] * l[1] + k->n[0][2] * l[2];
+    for (i = 1; i < 3; i++) {
+        double x = k->n[i][0] * l[0] + k->n[i][1] * l[1] + k->n[i][2] * l[2];
+        low = low_of(low, x);
+        high = high_of(high, x);
+    }
+    return !(low > least || high < -least);
+}
+
+/* Whether the test can fire on the triangle for the light: for a point or spot light first
+ * with the corners' largest D (one bound a triangle), then, where that leaves it undecided,
+ * with D's blend over the triangle. */
 static int marked(struct corners* k, const struct pc_blind_light* light,
                   const struct pc_blind_rule* rule) {
     const double* at = light->position;
     double n_dot_l[3], g[6], low, high, lowest, largest;
     double slack[6], widest, to_centroid, nearest, t0, t1, t2;
     int i, c, clear_d;
+    if (light->directional) return sun_marked(k, at, rule);
     if (!k->finite || light->size - light->size != 0) return 1;
     for (i = 0; i < 3; i++)
         n_dot_l[i] = k->n[i][0] * at[0] + k->n[i][1] * at[1] + k->n[i][2] * at[2];
@@ -155,9 +183,48 @@ static int marked(struct corners* k, const struct pc_blind_light* light,
     return !clear_d;
 }
 
+/* Whether the triangle is large against its distance from the eye (the origin): the float32
+ * blend of its corners rounds p by up to u (|p_0| + 2 sum_j w_j |p_j| + |p|) <= u (3 P + |p|)
+ * (|.| the sum of the components' magnitudes, P = max_j |p_j|), which D takes as 4u |p|;
+ * within LARGE_TRIANGLE times that where P <= q / (SPARE / LARGE_TRIANGLE) (blind_spot.py), q a
+ * lower bound of |p| on the triangle: the least of s.p_j over the corners (s the signs of the
+ * centroid's components: |p| >= s.p, linear), or |p|'s own length's lower bounds, the distance
+ * to the triangle's plane and to the centroid less the radius. */
+static int large(struct corners* k, const struct pc_blind_rule* rule) {
+    double largest = 0.0, q, sign[3], e1[3], e2[3], ng[3], area2;
+    int j, c;
+    if (!k->finite) return 1;
+    for (c = 0; c < 3; c++) /* the centroid's signs: of the corners' sum */
+        sign[c] = k->p[0][c] + k->p[1][c] + k->p[2][c] < 0 ? -1.0 : 1.0;
+    q = sign[0] * k->p[0][0] + sign[1] * k->p[0][1] + sign[2] * k->p[0][2];
+    for (j = 0; j < 3; j++) {
+        largest = high_of(largest, abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]));
+        q = low_of(q, sign[0] * k->p[j][0] + sign[1] * k->p[j][1] + sign[2] * k->p[j][2]);
+    }
+    largest *= rule->large_ratio;
+    if (largest <= q) return 0; /* a small triangle: decided by the corners alone */
+    if (!k->centred) centre(k);
+    for (c = 0; c < 3; c++) {
+        e1[c] = k->p[1][c] - k->p[0][c];
+        e2[c] = k->p[2][c] - k->p[0][c];
+    }
+    ng[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    ng[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    ng[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    area2 = __builtin_sqrt(ng[0] * ng[0] + ng[1] * ng[1] + ng[2] * ng[2]);
+    if (area2 > 0)
+        q = high_of(q, abs_of(ng[0] * k->p[0][0] + ng[1] * k->p[0][1] + ng[2] * k->p[0][2]) /
+                           area2);
+    q = high_of(q, __builtin_sqrt(k->centroid[0] * k->centroid[0] +
+                                  k->centroid[1] * k->centroid[1] +
+                                  k->centroid[2] * k->centroid[2]) -
+                       k->radius);
+    return largest > q;
+}
+
 /* For each triangle f of [first, last) (faces: vertex indices into positions and normals,
  * each n x 3 row-major float32), out[f] = the OR of the bits of the `count` lights whose test
- * can fire on it. */
+ * can fire on it, and rule->large_bit where it is large. */
 void pc_blind_spot_marks(const float* positions, const float* normals, const int* faces,
                          long first, long last, const struct pc_blind_light* lights, int count,
                          const struct pc_blind_rule* rule, unsigned* out) {
@@ -169,6 +236,7 @@ void pc_blind_spot_marks(const float* positions, const float* normals, const int
         load_corners(positions, normals, faces + 3 * f, rule->corner_scale, &k);
         for (l = 0; l < count; l++)
             if (marked(&k, lights + l, rule)) word |= lights[l].bits;
+        if (rule->large_bit && large(&k, rule)) word |= rule->large_bit;
         out[f] = word;
     }
 }
