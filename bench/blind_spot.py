@@ -8,13 +8,13 @@ For each scene, five shaders of the same traced hit buffer: A and A2, the fast p
 built without the test (PC_BLIND_SPOT 0, no large triangles marked: a second instance of the
 same program), B, the fast program as it ships (the test, and float64 light geometry in the
 lanes that need it), P, B without the directional lights' test (their rows unmarked: the
-program before directional lights had one), and L, B with the large triangles' marks
-flipped (fast: with them, p from its float64 blend on large triangles as auto has it; auto:
-without). Only the kernel is timed (OpenCL profiling events: no compilation, no host work),
+program before directional lights had one), and L, B without the large triangles' marks
+(p from the float32 blend everywhere, as before large triangles had their float64 p).
+Only the kernel is timed (OpenCL profiling events: no compilation, no host work),
 after two untimed launches; each round launches the five in a rotating order, so the
 machine's drift falls on all alike. A2 / A is the noise: what the same program measures
 against itself; B / A is the test's cost, B / P the directional lights' share of it, and
-L / B (fast) or B / L (auto) what the large triangles' float64 p costs. Each ratio is the
+B / L what the large triangles' float64 p costs. Each ratio is the
 median over the rounds of the round's ratio, with the 5th-95th percentile of the rounds'
 ratios (the spread of one measurement) and the 5th-95th percentile of that median over 2,000
 resamplings of the rounds (bootstrap: how far the median itself moves by chance). B / A is
@@ -22,7 +22,8 @@ within the noise when its median lies in A2 / A's bootstrap interval. --precisio
 same with auto's programs. Scenes:
   benchmark  bench/workloads.py's covering scene (4 lights: directional, 2 point, spot);
   wall       the same wall and lights without the sphere: flat and clear of every light,
-             so the program is built without the test (B is A's program);
+             so the program is built without the blind-spot test (B is A's program but
+             for the wall's two large triangles' float64 p);
   hidden     the benchmark with its sphere behind the camera: the test compiled in (the
              sphere's triangles along the terminators are marked) and never run (no
              triangle in view is: what the test costs a block that does not need it);
@@ -166,11 +167,10 @@ def median_interval(values: list[float], resamples: int = 2000) -> tuple[float, 
 def compare(name: str, width: int, height: int, layers: tuple[str, ...], runs: int,
             precision: str = "fast") -> None:
     work = trace(SCENES[name](width, height))
-    flipped = not ocl.marks_large(precision)
     shaders = {"A": TimedShader(precision, blind_spot=False, large=False),
                "A2": TimedShader(precision, blind_spot=False, large=False),
                "B": TimedShader(precision), "P": TimedShader(precision, untested=("directional",)),
-               "L": TimedShader(precision, large=flipped)}
+               "L": TimedShader(precision, large=False)}
     outs = {key: Layers.touched(width, height, layers) for key in shaders}
     for key, shader in shaders.items():
         for _ in range(2):  # build, first launch
@@ -187,7 +187,7 @@ def compare(name: str, width: int, height: int, layers: tuple[str, ...], runs: i
     for key in keys:
         print(f"  {key:>2}: median {statistics.median(times[key]) * 1e3:7.2f} ms, "
               f"min {min(times[key]) * 1e3:7.2f} ms")
-    large = ("L", "B") if flipped else ("B", "L")  # with the large triangles' p, without
+    large = ("B", "L")  # with the large triangles' p, without
     ratios = {f"{key}/{base}": [t / a for t, a in zip(times[key], times[base], strict=True)]
               for key, base in (("A2", "A"), ("B", "A"), ("P", "A"), ("B", "P"), large)}
     for key, label in (("A2/A", "noise A2/A"), ("B/A", "cost   B/A"), ("P/A", "points P/A"),

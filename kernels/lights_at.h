@@ -50,7 +50,7 @@ typedef struct {
 // The light rows whose test some lane's triangle needs (bit r % BLIND_SPOT_BITS of the host's
 // word for the triangle, at prim + 1: entry 0, a miss, has none), and LARGE_TRIANGLE_BIT
 // where a lane's triangle is large (surface.h). A block inside one triangle reads one.
-PC_INLINE uint blind_spot_lights(__global const uint *face_lights, int_lanes prim) {
+PC_INLINE uint block_marks(__global const uint *face_lights, int_lanes prim) {
     if (all_lanes_equal(prim.v))
         return face_lights[prim.s[0] + 1];
     uint lights = 0;
@@ -71,7 +71,6 @@ PC_INLINE realv abs_lanes(realv x) {
 PC_INLINE real abs_real(real x) {
     return x < R(0) ? -x : x;
 }
-
 #endif
 
 // Whether the block takes the float64 specular path: some lane's material has a shininess
@@ -196,14 +195,15 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
 
 // A directional light in a block some of whose lanes' triangles are marked for it: l is the
 // row's float32 rounding of the unit direction and att is exact, so n.l carries the light's
-// whole error, which float32 bounds absolutely: u (3 kappa + 4) (kappa = 1 / |N|, N the blend
-// of the vertex normals: the blend's rounding grown by the normalization, l's rounding, the
-// dot product's), and 7u relatively (accuracy.py). Where |n.l| is below
+// whole error, which float32 bounds absolutely: u (3 kappa + 5) (kappa = 1 / |N|, N the blend
+// of the vertex normals: the blend's rounding grown by the normalization, the scaling's, l's
+// rounding, the dot product's), and 8u relatively (accuracy.py). Where |n.l| is below
 // DIRECTIONAL_GRAZING_SLOPE kappa + DIRECTIONAL_GRAZING_FLOOR, that could exceed n.l's share
 // of the contract (80u, as a point light's), and the lane takes n.l from float64 n (rebuilt
-// from the same float32 corners, normals and barycentrics) and l; l stays float32 (off by u),
-// as in a point light's grazing lane. A light just above a tilted plane's horizon: float32's
-// n.l was 3.2e-3 off relatively at n.l = 1e-5 (tests/test_blind_spot.py).
+// from the same float32 corners, normals and barycentrics) and l; the incident light's vector
+// l stays float32 (off by u), as in a point light's grazing lane. A light just above a tilted
+// plane's horizon: float32's n.l was 3.2e-3 off relatively at n.l = 1e-5
+// (tests/test_blind_spot.py).
 PC_INLINE IncidentLight directional_light_tested(__constant const real *row, const int index,
                                                  Surface s, WideBlock *w) {
     IncidentLight in = at_surface(directional_light(row, s.p), s);

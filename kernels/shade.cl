@@ -12,8 +12,8 @@
 // vertex indices and a material index, the object index of each triangle), the packed
 // material, light and environment tables, the light rows whose blind-spot test each triangle
 // may need and the large triangles (blind_spot.py; unread without PC_BLIND_SPOT or
-// PC_LARGE_TRIANGLES), and the visibility bits of the
-// shadow-casting lights (a placeholder without SHADOWS).
+// PC_LARGE_TRIANGLES), and the visibility bits of the shadow-casting lights (a placeholder
+// without SHADOWS).
 // Outputs: planar layers of n floats a channel: beauty RGBA (premultiplied), the four terms
 // RGB, depth, normal, world position, ids (object, material); a layer that is not written gets
 // a placeholder buffer. The host binds every argument by its
@@ -29,8 +29,9 @@
 #if !defined(N_DIRECTIONAL) || !defined(N_POINT) || !defined(N_SPOT) ||            \
     !defined(WRITE_DIFFUSE) || !defined(WRITE_SPECULAR) || !defined(WRITE_AMBIENT) || \
     !defined(WRITE_EMISSIVE) || !defined(WRITE_DEPTH) || !defined(WRITE_NORMAL) ||     \
-    !defined(WRITE_POSITION) || !defined(WRITE_ID) || !defined(E_DEPTH_MISS)
-#error "N_DIRECTIONAL, N_POINT, N_SPOT and WRITE_* must be defined when the program is built"
+    !defined(WRITE_POSITION) || !defined(WRITE_ID) || !defined(E_DEPTH_MISS) ||        \
+    !defined(BLIND_SPOT_BITS) || !defined(LARGE_TRIANGLE_BIT)
+#error "N_DIRECTIONAL, N_POINT, N_SPOT, WRITE_* and the marks' bits must be defined"
 #endif
 
 // Every light of the table, kind after kind in the host's order (PC_LIGHT_KINDS): for each kind
@@ -141,9 +142,10 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
 
 #if PC_TESTED
 // A block some of whose lanes' triangles are marked for a light's blind-spot test, or as
-// large (surface.h): a second copy of the code, out of line, with the test. Inlined, or with the test in the light loop
-// of the one copy, it cost a scene that never runs it 1.07-1.21x: its registers crowd the
-// light loop every block runs (measured: bench/blind_spot.py, docs/lighting.md).
+// large (surface.h): a second copy of the code, out of line, with the test. Inlined, or with
+// the test in the light loop of the one copy, it cost a scene that never runs it 1.07-1.21x:
+// its registers crowd the light loop every block runs (measured: bench/blind_spot.py,
+// docs/lighting.md).
 __attribute__((noinline)) void shade_tested_block(SHADE_PARAMS, const int base,
                                                   const intv prim, const uint tested) {
     int_lanes lanes = {prim};
@@ -157,7 +159,7 @@ __kernel void shade(SHADE_PARAMS) {
         return;
     int_lanes prim = {load_prims(hit_prim, base, n)};
 #if PC_TESTED
-    const uint tested = blind_spot_lights(face_lights, prim);
+    const uint tested = block_marks(face_lights, prim);
     // a few blocks: on triangles near a light or its terminator (and, in auto, on large
     // triangles: a wall's or floor's, which can be many). Marked unlikely: as a plain
     // branch, the block layout around it cost the other blocks 1.02-1.03x (measured)

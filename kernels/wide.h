@@ -36,7 +36,7 @@
 #define PC_TESTED (PC_BLIND_SPOT || PC_LARGE_TRIANGLES)
 #define PC_WIDE (PC_TESTED || PC_NARROW_CONE || PC_WIDE_SPECULAR)
 #if PHONG_ACCURATE && PC_WIDE
-#error "the accurate kernel is float64 throughout: PC_BLIND_SPOT, PC_LARGE_TRIANGLES, PC_NARROW_CONE, PC_WIDE_SPECULAR 0"
+#error "the accurate kernel is float64 throughout: no PC_BLIND_SPOT, PC_LARGE_TRIANGLES, ..."
 #endif
 
 #if PC_WIDE

@@ -25,9 +25,8 @@ from phongcast.accuracy import (
     fast_tolerance,
     tolerance,
 )
-from phongcast.blind_spot import LARGE_BIT, blind_spot_faces
 from phongcast.layers import Layers
-from phongcast.opencl import VECTOR_WIDTH, KernelConfig
+from phongcast.opencl import KernelConfig
 
 LAYERS = ("beauty", *Layers.TERMS, "normal")
 
@@ -132,18 +131,13 @@ def test_the_program_follows_the_scene():
 
 
 def test_auto_is_fast_where_float32_holds():
-    """At shininess up to the threshold auto is the fast program itself, but in the blocks on
-    large triangles (blind_spot.py: the plane here), which auto shades from p's float64
-    blend: the same pixels in every other block, and the plane's within 1e-5."""
+    """At shininess up to the threshold auto is the fast program itself: the same pixels
+    (the plane's large triangles too: both rebuild p from its float64 blend there)."""
     traced = trace_scene(scene((6.0, 2.0), LIGHTS))
+    assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
     auto, fast = traced.shade("opencl", "auto"), traced.shade("opencl", "fast")
-    marks = blind_spot_faces(traced.inputs, large=True).faces[traced.hits.prim + 1]
-    blocks = (marks.reshape(-1, VECTOR_WIDTH) & LARGE_BIT).any(axis=1)
-    plain = ~np.repeat(blocks, VECTOR_WIDTH).reshape(traced.hits.height, traced.hits.width)
-    assert 0.1 < plain.mean() < 0.9  # the sphere's blocks, and the plane's
     for name in LAYERS:
-        a, f = getattr(auto, name), getattr(fast, name)
-        np.testing.assert_array_equal(a[plain], f[plain], err_msg=name)
+        np.testing.assert_array_equal(getattr(auto, name), getattr(fast, name), err_msg=name)
     check_auto(traced)
 
 

@@ -13,7 +13,7 @@ def test_quick_mode_compares_with_and_without_the_test(capsys):
     assert "wall 320x180 beauty fast (5 rounds; B WITHOUT the test)" in out
     assert "on 320x180 beauty fast (5 rounds; B with the test)" in out
     assert "grazing 320x180 beauty fast (5 rounds; B with the test)" in out
-    for ratio in ("noise A2/A", "cost   B/A", "points P/A", "sun    B/P", "large  L/B"):
+    for ratio in ("noise A2/A", "cost   B/A", "points P/A", "sun    B/P", "large  B/L"):
         assert out.count(ratio) == 3, ratio
 
 

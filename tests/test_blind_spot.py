@@ -118,8 +118,8 @@ def test_what_keeps_the_test():
     assert blind_spot_rows(inputs) == (0, 1, 2)
     assert KernelConfig.for_inputs(inputs, "fast").blind_rows == (0, 1, 2)
     assert KernelConfig.for_inputs(inputs, "accurate").blind_rows == ()
-    # n.l = sin(angle) over the flat plane: marked below about 0.097 (5.6 degrees), not above
-    for degrees, rows in ((5.0, (0,)), (6.5, ())):
+    # n.l = sin(angle) over the flat plane: marked below about 0.111 (6.4 degrees), not above
+    for degrees, rows in ((5.5, (0,)), (7.0, ())):
         angle = np.radians(degrees)
         low = Light(kind="directional", direction=(np.cos(angle), -np.sin(angle), 0.0))
         assert blind_spot_rows(trace_scene(plane_scene((low,), flat)).inputs) == rows
@@ -137,6 +137,21 @@ def test_a_mesh_above_the_size_limit_keeps_the_test(monkeypatch):
     assert blind_spot_rows(inputs) == (0,)
     assert (blind_spot.blind_spot_faces(inputs).faces[1:] == 1).all()
     check(traced)
+
+
+def test_the_size_limit_counts_point_and_spot_lights(monkeypatch):
+    """A directional light's rule and the large triangles' cost a few ns a triangle, a point
+    or spot light's 13-29: a mesh under directional lights alone is looked at up to
+    LARGEST_FACES triangles, whatever LARGEST, and marked without looking above it."""
+    sun = Light(kind="directional", direction=(0.0, -1.0, 0.0))
+    inputs = trace_scene(plane_scene((sun,), (0.0, 0.0, 0.0))).inputs
+    faces = len(inputs.geometry.faces)
+    monkeypatch.setattr(blind_spot, "LARGEST", 0)
+    assert blind_spot_rows(inputs) == ()  # the sun straight above the plane: clear
+    monkeypatch.setattr(blind_spot, "LARGEST_FACES", faces - 1)
+    assert blind_spot_rows(inputs) == (0,)
+    marks = blind_spot.blind_spot_faces(inputs, large=True)
+    assert (marks.faces[1:] == (1 | blind_spot.LARGE_BIT)).all() and marks.large
 
 
 def test_without_the_native_library_every_triangle_is_marked(monkeypatch):
@@ -274,10 +289,10 @@ def test_large_marks_hold_every_point_that_needs_them():
     """blind_spot.c's large-triangle rule, sampled: triangles of every size from 1e-3 to 1e3
     at distances from 0.1 to 100 from the eye (the origin), some through it. Every triangle
     with a sampled point where the float32 blend's bound u (|p_0| + 2 sum w_j |p_j| + |p|)
-    exceeds LARGE_TRIANGLE x 4u |p| (|.| the sum of magnitudes) is marked; at every sampled
-    point of an unmarked one, the float32 blend (the kernel's order) is within
-    LARGE_TRIANGLE x 4u |p| of float64's; and the rule is no blanket (triangles a few 1e-3
-    wide are not marked 0.1 or more from the eye)."""
+    exceeds (3 LARGE_TRIANGLE + 1) u |p| = 5u |p| (|.| the sum of magnitudes: what the rule
+    promises, accuracy.py) is marked; at every sampled point of an unmarked one, the float32
+    blend (the kernel's order) is within 5u |p| of float64's; and the rule is no blanket
+    (triangles a few 1e-3 wide are not marked 0.1 or more from the eye)."""
     rng = np.random.default_rng(17)
     count, u = 3000, FLOAT32_EPS
     distance = 10.0 ** rng.uniform(-1, 2, (count, 1, 1))
@@ -294,7 +309,9 @@ def test_large_marks_hold_every_point_that_needs_them():
     norm1 = np.abs(p).sum(axis=2)
     corner1 = np.abs(c).sum(axis=2)  # (T, 3)
     blend = corner1[:, None, 0] + 2 * corner1 @ w.T + norm1
-    needs = (blend > LARGE_TRIANGLE * 4 * norm1).any(axis=1)
+    # what the rule promises an unmarked triangle: u (3 P + |p|) <= (3 x 4/3 + 1) u |p|
+    promised = 3 * LARGE_TRIANGLE + 1
+    needs = (blend > promised * norm1).any(axis=1)
     assert not (needs & ~marked).any(), "unmarked triangles need the float64 blend"
     f = np.float32
     u32, v32 = w[:, 1].astype(f)[None, :, None], w[:, 2].astype(f)[None, :, None]
@@ -303,7 +320,7 @@ def test_large_marks_hold_every_point_that_needs_them():
     p64 = np.einsum("wc,tck->twk", np.column_stack([1 - w[:, 1].astype(f) - w[:, 2].astype(f),
                                                      w[:, 1:].astype(f)]), c)
     off = np.abs(p32 - p64).sum(axis=2)
-    assert (off[~marked] <= LARGE_TRIANGLE * 4 * u * np.abs(p64[~marked]).sum(axis=2)).all()
+    assert (off[~marked] <= promised * u * np.abs(p64[~marked]).sum(axis=2)).all()
     assert needs.mean() > 0.2 and marked.mean() < 0.9  # the sampling finds both kinds
     small = size[:, 0, 0] < 2e-3
     assert not (marked & small & (distance[:, 0, 0] > 0.1)).any()
@@ -399,9 +416,9 @@ def test_random_flat_scenes(height, along, size, tilt, kind):
 def test_directional_light_grazing_a_tilted_plane(angle):
     """A directional light `angle` rad above (or, negative, below) a tilted plane's horizon,
     the only light: the diffuse image is faint everywhere, so the contract is relative at
-    every pixel. Float32's n.l is off by a few u absolutely (u (3 kappa + 4), accuracy.py):
+    every pixel. Float32's n.l is off by a few u absolutely (u (3 kappa + 5), accuracy.py):
     at 1e-5, 3.2e-3 relatively in fast and auto before the test took n.l there in float64.
-    At 0.05 rad the test still fires (below 0.097); every lane of the plane runs it."""
+    At 0.05 rad the test still fires (below 0.111); every lane of the plane runs it."""
     _, normal = on_the_plane()
     tangent = np.cross(normal, [0.0, 0.0, 1.0])
     tangent /= np.linalg.norm(tangent)
@@ -411,28 +428,17 @@ def test_directional_light_grazing_a_tilted_plane(angle):
     check(traced)
 
 
-
 def test_point_light_over_a_very_large_plane():
     """A point light 1 above a 200-wide plane (two triangles), shininess 5 (float32 in auto):
     the float32 blend of corners 100 units away rounds p by u times the corners, not u |p| as
-    D and v assume. The triangles are marked large, and auto rebuilds p from its float64
-    blend there: within 1e-5 (2.1e-5 off without). Fast keeps the float32 blend: its bound
-    grows by the ratio of that rounding to D's 4u |p|, (3 P / q + 1) / 4 (P the corners'
-    largest |p_j|_1, q the plane's distance from the eye, at most any hit's |p|_1)."""
+    D and v assume (2.1e-5 off in fast and auto, against fast's bound of 8.6e-6 and auto's
+    1e-5). The triangles are marked large, and fast and auto rebuild p from its float64
+    blend there: each within its bound."""
     point, normal = on_the_plane((0.0, 0.0, 0.0), 0.0)
     light = Light(kind="point", position=tuple(point + normal), intensity=3.0)
     traced = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0), size=200.0, pixels=24))
     assert blind_spot_faces(traced.inputs, large=True).large
-    assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
-    assert not KernelConfig.for_inputs(traced.inputs, "fast").large_triangles
-    check(traced, ("auto",))
-    g = traced.geometry
-    corners = g.positions[g.faces].astype(np.float64)
-    largest = np.abs(corners).sum(axis=2).max()
-    distance = abs(float(np.dot(corners[0, 0], normal)))
-    grown = tolerance("fast", traced.inputs) * (3 * largest / distance + 1) / 4
-    ref, fast = traced.shade("numpy"), traced.shade("opencl", "fast")
-    for name in LAYERS:
-        err = contract_error(getattr(fast, name), getattr(ref, name),
-                             contract_floor(traced.inputs))
-        assert err <= grown, f"fast {name}: error {err:.3g} > {grown:.3g}"
+    for precision in ("fast", "auto"):
+        assert KernelConfig.for_inputs(traced.inputs, precision).large_triangles
+    assert not KernelConfig.for_inputs(traced.inputs, "accurate").large_triangles
+    check(traced)

@@ -36,8 +36,8 @@ def every_triangle_marked(inputs, large: bool, marks) -> BlindSpot:
 def scenes():
     """A sphere on a plane of two triangles (test_auto_precision's): under its three lights,
     with a point light in the plane and 1e-6 above it, which the test catches on the plane,
-    and with directional lights grazing the plane (1e-5 rad above its horizon) and at 0.1
-    rad, beside the band where the test fires (n.l = 0.0998 against 0.097 + 8u); the
+    and with directional lights grazing the plane (1e-5 rad above its horizon) and at 0.13
+    rad, beside the band where the test fires (n.l = 0.1296 against 0.111 x 1.01); the
     sphere's triangles far from the lights' terminators unmarked in each."""
     def in_plane(height):
         return Light(kind="point", position=(2.0, -1.0 + height, 1.0), intensity=2.0)
@@ -49,7 +49,7 @@ def scenes():
             "a light in the plane": scene((1.0, 20.0), (in_plane(0.0), LIGHTS[1])),
             "a light 1e-6 above it": scene((1.0, 20.0), (in_plane(1e-6), LIGHTS[2])),
             "a sun grazing the plane": scene((1.0, 20.0), (sun(1e-5), LIGHTS[0])),
-            "a sun beside the band": scene((1.0, 20.0), (sun(0.1),))}
+            "a sun beside the band": scene((1.0, 20.0), (sun(0.13),))}
 
 
 @pytest.mark.parametrize("name", list(scenes()))

@@ -242,7 +242,7 @@ def test_interpolate_normal(precision):
 def test_directional_n_dot_l():
     """A directional light's float32 n.l, from the blended unit vertex normals and the
     float32 rounding of the float64 unit l, against float64's n.l: within
-    E = u (3 kappa + 4) absolutely and 8u relatively, kappa = 1 / |N| of the blend
+    E = u (3 kappa + 5) absolutely and 8u relatively, kappa = 1 / |N| of the blend
     (accuracy.py's derivation, which sets the blind-spot test of directional lights); normals
     from one direction to 1.2 rad apart, l at every angle to them, grazing most."""
     count, u = 20000, U["fast"]
@@ -262,7 +262,7 @@ def test_directional_n_dot_l():
     blend = ref.position_from_barycentrics(n0, n1, n2, uu, vv)
     kappa = 1 / np.linalg.norm(blend, axis=1)
     want = ref.dot(ref.interpolate_normal(n0, n1, n2, uu, vv, n0), l)
-    check("n.l", got, want, u * (3 * kappa + 4) + 8 * u * np.abs(want))
+    check("n.l", got, want, u * (3 * kappa + 5) + 8 * u * np.abs(want))
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -56,13 +56,15 @@ GRAZING_SLOPE = 64 * FLOAT32_EPS
 # products and two sums rounded: |dN_c| <= u (|n_0c| + 2 sum_i w_i |n_ic| + |N_c|), so, by
 # Cauchy-Schwarz component by component, |dN.l| <= u (|n_0| + 2 + |N|): in n, u (3 kappa + 1)
 # with kappa = 1 / |N| (1 for one normal at every corner; it grows where the normals spread).
-# l's rounding adds u, the dot product's products and first sum 2u: float32's n.l is within
-#     E = u (3 kappa + 4)   absolutely, and 8u relatively
-# (the length of n: N.N's 3u halved, rsqrt's 2 ulp, the scaling; the dot's last sum). Where
+# Scaling N by 1/|N| rounds each component by u relatively, u sum_c |n_c l_c| <= u in n.l
+# whatever n.l, l's rounding adds u, the dot product's products and first sum 2u: float32's n.l
+# is within
+#     E = u (3 kappa + 5)   absolutely, and 8u relatively
+# (the length of n: N.N's 3u halved, rsqrt's 2 ulp; the dot's last sum). Where
 # |n.l| >= E / (80u - 8u) + E, n.l is within 80u relatively, the share a point light's n.l has
 # (GRAZING_SLOPE + BLIND_SPOT_SLOPE); below that float32 |n.l|, a lane takes n.l in float64:
 #     |n.l| < DIRECTIONAL_GRAZING_SLOPE kappa + DIRECTIONAL_GRAZING_FLOOR,
-# 0.097 where kappa = 1 (5.6 degrees either side of the terminator). tests/test_kernel_units.py
+# 0.111 where kappa = 1 (6.4 degrees either side of the terminator). tests/test_kernel_units.py
 # holds float32's n.l to E and 8u; phongcast.blind_spot marks the triangles where it can fire.
 N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
 # D's 4u |p| is the float32 blend's rounding of p where a triangle's corners are about as far
@@ -70,12 +72,15 @@ N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
 # <= u (3 P + |p|), P = max_j |p_j| (|.| the sum of the magnitudes). That stays within 5/4 of
 # 4u |p|, leaving one light's term within about 5/4 x 112u = 140u (below 168u = 1e-5), where
 # P <= LARGE_TRIANGLE |p| on the whole triangle; elsewhere (a floor or wall of a few large
-# triangles, seen from near it) `auto` takes p from its float64 blend, rounded once: u |p|
-# (kernels/surface.h, phongcast.blind_spot marks the triangles).
+# triangles, seen from near it) fast and auto take p from its float64 blend, rounded once:
+# u |p| (kernels/surface.h, phongcast.blind_spot marks the triangles). The 5/4 is argued for
+# D's terms only: the float32 specular's v takes p's rounding into tol_fast's 16 sh u, a bound
+# fitted with margin to measurement (docs/lighting.md), so on an unmarked triangle its 5/4 is
+# inside that margin, not proved.
 LARGE_TRIANGLE = 4 / 3
 _SUN_SCALE = 1 / (N_DOT_L_SHARE - 8 * FLOAT32_EPS) + 1
 DIRECTIONAL_GRAZING_SLOPE = 3 * FLOAT32_EPS * _SUN_SCALE
-DIRECTIONAL_GRAZING_FLOOR = 4 * FLOAT32_EPS * _SUN_SCALE
+DIRECTIONAL_GRAZING_FLOOR = 5 * FLOAT32_EPS * _SUN_SCALE
 # A spot light's cone, clamp((cd - cos(outer)) / width, 0, 1)^2, multiplies float32's
 # rounding of cd and cos(outer) (a few u) by 1 / width: its relative error was about
 # 3u / width at its worst pixel (measured: 4.9e-5 at width 0.0038, tests/test_auto_precision.py).
@@ -121,7 +126,7 @@ def highlight_cutoff(shininess: np.ndarray, inputs: ShadingInputs,
     gain = max((light.nearest_falloff for light in lights), default=1.0)
     c = 0.5 * fast_tolerance(0) * 0.1 * M_FLOOR / (max(len(lights), 1) * gain)
     sh = np.asarray(shininess, dtype=np.float64)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):  # sh below 1e-308: c^inf = 0
         exact = np.where(sh > 0, c ** (1 / np.where(sh > 0, sh, 1)), -1.0)
     cutoff = exact.astype(dtype)
     cutoff = np.where(cutoff.astype(np.float64) > exact, np.nextafter(cutoff, dtype(-2)), cutoff)

@@ -30,14 +30,16 @@ terminator (or near the light) are marked.
 
 A directional light's test (kernels/lights_at.h, accuracy.py) fires where float32's
 |n.l| < S kappa + F, kappa = 1 / |N| (S = DIRECTIONAL_GRAZING_SLOPE, F = ..._FLOOR). Float32's
-n.l is within E = u (3 kappa + 4) of n.l = N.l / |N|, and 8u relatively, so firing needs
-|N.l| < (S + F |N|) (1 + 8u) + u (3 + 4 |N|) = (S + F |N|) (1 + 80u), about, and |N| <= m.
+n.l is within E = u (3 kappa + 5) of n.l = N.l / |N|, and 8u relatively, so firing needs
+|N.l| < (S + F |N|) (1 + 8u) + u (3 + 5 |N|) = (S + F |N|) (1 + 80u), about, and |N| <= m.
 N.l = sum_i w_i n_i.l is linear in the weights: the corners' n_i.l bound it, and a triangle all
 of whose n_i.l lie beyond SPARE (S + F m), on one side, is clear (SPARE covers the 80u and
-float32's rounding of kappa). A wall or floor the light is well above or below is clear; on a
+float32's rounding of kappa: on a triangle so cleared |N| >= |N.l| > S, so kappa < 24 and its
+float32 value, N's blend error grown by the rsqrt, is within u (3 kappa + 3), under 100u).
+A wall or floor the light is well above or below is clear; on a
 smooth mesh, the triangles along the light's terminator are marked.
 
-Large triangles (precision auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
+Large triangles (fast and auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
 rounding of p as 4u |p|, but it is up to u (3 P + |p|), P = max_j |p_j|: where P exceeds
 LARGE_TRIANGLE (4/3) times |p| at some point of the triangle, the triangle gets LARGE_BIT
 (a bit of its own beside the light rows'), and a block on it rebuilds p from its float64
@@ -51,7 +53,9 @@ of operations above; ranges of triangles on every core): 13-29 ns a triangle and
 on one core. Where that library is unavailable (embreex's loop traces: PacketWarning, or
 PHONGCAST_PACKETS=0), nothing is looked at: every triangle is marked for every light, and
 every block runs the test (correct, only slower in the kernel). So is a scene of more than
-LARGEST triangles x lights (the rule would cost more than ~10 ms).
+LARGEST triangles x point and spot lights, or of more than LARGEST_FACES triangles (the rule
+would cost more than ~10 ms: a point or spot light costs it 13-29 ns a triangle, a directional
+light's rule and the large triangles' a few ns).
 """
 
 from __future__ import annotations
@@ -79,6 +83,7 @@ SPARE = 1.01  # the margin for float32's rounding of h, d and p
 # 13-29 ns a triangle and point light on one core at every bind, so about 10 ms on two cores
 # here (bench/marks.py; docs/lighting.md has the figures)
 LARGEST = 1 << 20
+LARGEST_FACES = 1 << 22
 BITS = 31  # light-table row r is bit r % BITS of a triangle's word (kernels/lights_at.h)
 LARGE_BIT = 1 << BITS  # a large triangle (kernels/surface.h)
 # below this many triangles a bind marks on one thread: a thread's start costs more
@@ -155,7 +160,7 @@ class BlindSpot:
 
 
 def blind_spot_faces(inputs: ShadingInputs, large: bool = False) -> BlindSpot:
-    """The marks of these inputs' triangles; large: large triangles marked too (auto)."""
+    """The marks of these inputs' triangles; large: large triangles marked too (fast, auto)."""
     rows = tuple(range(len(inputs.lights.rows)))
     g = inputs.geometry
     faces = np.zeros(len(g.faces) + 1, np.uint32)
@@ -163,7 +168,8 @@ def blind_spot_faces(inputs: ShadingInputs, large: bool = False) -> BlindSpot:
         return BlindSpot((), faces)
     every = int(np.bitwise_or.reduce([1 << (i % BITS) for i in rows]))
     tracer = packet_tracer()
-    if len(g.faces) * len(rows) > LARGEST or tracer is None:
+    positional = sum(kind != "directional" for kind in inputs.lights.kinds)
+    if len(g.faces) * positional > LARGEST or len(g.faces) > LARGEST_FACES or tracer is None:
         faces[1:] = every | (LARGE_BIT if large else 0)
         return BlindSpot(rows, faces, large)
     lights_at = [rule_light(inputs, i, 1 << (i % BITS)) for i in rows]

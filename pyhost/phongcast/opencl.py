@@ -173,7 +173,7 @@ class KernelConfig:
     narrow_cone: bool = False  # float64 penumbra of spot cones narrower than 1 / NARROW_CONE
     wide_specular: bool = False  # float64 specular path above WIDE_SHININESS
     blind_rows: tuple[int, ...] = ()  # the light-table rows whose blind-spot test can fire
-    large_triangles: bool = False  # p from its float64 blend on large triangles (auto)
+    large_triangles: bool = False  # p from its float64 blend on large triangles
 
     @classmethod
     def for_inputs(cls, inputs: ShadingInputs, precision: str,
@@ -219,8 +219,9 @@ class KernelConfig:
 
 
 def marks_large(precision: str) -> bool:
-    """Whether large triangles are marked (blind_spot.py): in auto, which holds 1e-5."""
-    return precision == "auto"
+    """Whether large triangles are marked (blind_spot.py): in the float32 kernels, whose
+    bounds assume p rounded by u |p| (accurate's p is float64 throughout)."""
+    return precision != "accurate"
 
 
 def shadow_options(slots: tuple[int, ...]) -> list[str]:
