@@ -76,7 +76,7 @@ class TimedShader(ocl.OpenCLShader):
         super()._bind(inputs)
         if fresh and (self.untested or self.large is not None):
             large = ocl.marks_large(self.precision) if self.large is None else self.large
-            blind = blind_spot_faces(inputs, large=large)
+            blind = blind_spot_faces(inputs, large=large, band=ocl.marks_band(self.precision))
             kinds = inputs.lights.kinds
             rows = tuple(r for r in blind.rows if kinds[r] not in self.untested)
             keep = sum({1 << (r % BITS) for r in rows}) | LARGE_BIT  # (r, r + BITS: one bit)

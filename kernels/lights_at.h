@@ -148,11 +148,27 @@ PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
 }
 
 #if PC_BLIND_SPOT
+// Where float32's n.l cannot be trusted to n.l's share of the contract whatever the light:
+// n and l are off by u in each component, so n.l by E = u (3 kappa + 5) absolutely
+// (accuracy.py), which is more than the share where n.l is below this band (0.111 where
+// kappa = 1); below -2E the true n.l is negative too, and the lane unlit either way. A
+// directional light's whole test; a point or spot light's besides D's.
+PC_INLINE maskv n_dot_l_band(realv n_dot_l, Surface s) {
+    realv e = R(UNIT_ROUNDOFF) * (R(3) * s.kappa + R(5));
+    return (n_dot_l < R(DIRECTIONAL_GRAZING_SLOPE) * s.kappa + R(DIRECTIONAL_GRAZING_FLOOR)) &
+           (n_dot_l > R(-2) * e);
+}
+
 // The lanes where float32 cannot resolve this light, from the shading's own d and n.l: see
 // the top of this file. D for each lane's |p| and this light. near: D > BLIND_SPOT_SLOPE d;
-// the result: near, or D > GRAZING_SLOPE h > -2D.
-PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_dot_l,
+// the result: near, or D > GRAZING_SLOPE h > -2D, or, in auto (PC_POSITIONAL_BAND), n.l in
+// the band where its float32 rounding alone is too large (n_dot_l_band; for a far light
+// D / d is small, and D's grazing case covers only |n.l| < D / (64u d), as little as 1/64).
+// Fast leaves the band out: it cost the benchmark scene about 1.1x, its wall being marked
+// (docs/lighting.md).
+PC_INLINE maskv blind_spot(__constant const real *row, Surface s, realv d, realv n_dot_l,
                            maskv *near) {
+    vec3 p = s.p;
     real light = abs_real(row[L_POSITION]) + abs_real(row[L_POSITION + 1]) +
                  abs_real(row[L_POSITION + 2]);
     realv slack = R(4 * UNIT_ROUNDOFF) * (abs_lanes(p.x) + abs_lanes(p.y) + abs_lanes(p.z)) +
@@ -160,7 +176,11 @@ PC_INLINE maskv blind_spot(__constant const real *row, vec3 p, realv d, realv n_
     realv h = n_dot_l * d;  // the light's height above the tangent plane
     *near = d < slack * R(1 / BLIND_SPOT_SLOPE);
     // where float32's h is below -2 slack, the true h is negative too: unlit either way
-    return *near | ((h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack));
+    maskv grazing = (h < slack * R(1 / GRAZING_SLOPE)) & (h > R(-2) * slack);
+#if PC_POSITIONAL_BAND
+    grazing |= n_dot_l_band(n_dot_l, s);
+#endif
+    return *near | grazing;
 }
 
 // A point light in a block some of whose lanes' triangles may be in its blind spot: the
@@ -173,7 +193,7 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
     vec3 l = point_direction(row, s.p, &d);
     realv n_dot_l = v3_dot(s.n, l);
     maskv near;
-    maskv exact = blind_spot(row, s.p, d, n_dot_l, &near);
+    maskv exact = blind_spot(row, s, d, n_dot_l, &near);
     if (any_lane(exact)) {
         WideSurface *ws = wide_parts(s, w, 2);  // p and n
         if (any_lane(near)) {  // d and l in float64 too: the light nearer than float32 resolves
@@ -207,8 +227,7 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
 PC_INLINE IncidentLight directional_light_tested(__constant const real *row, const int index,
                                                  Surface s, WideBlock *w) {
     IncidentLight in = at_surface(directional_light(row, s.p), s);
-    maskv grazing = abs_lanes(in.n_dot_l) <
-                    R(DIRECTIONAL_GRAZING_SLOPE) * s.kappa + R(DIRECTIONAL_GRAZING_FLOOR);
+    maskv grazing = n_dot_l_band(in.n_dot_l, s);
     if (any_lane(grazing)) {
         widev n_dot_l = w3_dot(wide_parts(s, w, 2)->n, wide_sun_direction(row));
         in.n_dot_l = pick(grazing, convert_realv(n_dot_l), in.n_dot_l);

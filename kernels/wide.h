@@ -26,6 +26,9 @@
 #ifndef PC_NARROW_CONE
 #define PC_NARROW_CONE 0
 #endif
+#ifndef PC_POSITIONAL_BAND  // n.l's band for point and spot lights too (lights_at.h): auto
+#define PC_POSITIONAL_BAND 0
+#endif
 #ifndef PC_WIDE_SPECULAR
 #define PC_WIDE_SPECULAR 0
 #endif

@@ -25,8 +25,9 @@ from phongcast.accuracy import (
     fast_tolerance,
     tolerance,
 )
+from phongcast.blind_spot import blind_spot_faces
 from phongcast.layers import Layers
-from phongcast.opencl import KernelConfig
+from phongcast.opencl import VECTOR_WIDTH, KernelConfig
 
 LAYERS = ("beauty", *Layers.TERMS, "normal")
 
@@ -131,13 +132,25 @@ def test_the_program_follows_the_scene():
 
 
 def test_auto_is_fast_where_float32_holds():
-    """At shininess up to the threshold auto is the fast program itself: the same pixels
-    (the plane's large triangles too: both rebuild p from its float64 blend there)."""
+    """At shininess up to the threshold auto is the fast program itself (the plane's large
+    triangles too: both rebuild p from its float64 blend there) but for n.l's band near the
+    point and spot lights' terminators, which auto tests and fast does not: the same pixels
+    in every block whose marks fast's and auto's rules agree on, and every pixel within
+    1e-5."""
     traced = trace_scene(scene((6.0, 2.0), LIGHTS))
     assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
+    assert KernelConfig.for_inputs(traced.inputs, "auto").positional_band
+    assert not KernelConfig.for_inputs(traced.inputs, "fast").positional_band
     auto, fast = traced.shade("opencl", "auto"), traced.shade("opencl", "fast")
+    prim = traced.hits.prim.reshape(-1) + 1
+    differ = (blind_spot_faces(traced.inputs, large=True, band=True).faces[prim]
+              != blind_spot_faces(traced.inputs, large=True).faces[prim])
+    blocks = differ.reshape(-1, VECTOR_WIDTH).any(axis=1)
+    same = ~np.repeat(blocks, VECTOR_WIDTH).reshape(traced.hits.height, traced.hits.width)
+    assert 0.3 < same.mean() < 1  # the band marks the sphere's terminators, not the rest
     for name in LAYERS:
-        np.testing.assert_array_equal(getattr(auto, name), getattr(fast, name), err_msg=name)
+        a, f = getattr(auto, name), getattr(fast, name)
+        np.testing.assert_array_equal(a[same], f[same], err_msg=name)
     check_auto(traced)
 
 

@@ -171,21 +171,24 @@ def test_without_the_native_library_every_triangle_is_marked(monkeypatch):
     check(traced)
 
 
-def fires(corners: np.ndarray, normals: np.ndarray, light: np.ndarray, weights: np.ndarray
-          ) -> np.ndarray:
+def fires(corners: np.ndarray, normals: np.ndarray, light: np.ndarray, weights: np.ndarray,
+          band: bool = False) -> np.ndarray:
     """(T,) bool: whether the kernel's test fires for a light at `light` at any of the
     barycentric `weights` (W, 3) of each triangle (T corners (3, 3) and vertex normals), in
     float64: D = u (4 |p| + |L|),
-    d = |L - p|, h = n.(L - p) with n the normalized blend of the vertex normals; D > 16u d,
-    or D > 64u h > -2D (|h| for either side: the kernel's n is turned to the viewer)."""
+    d = |L - p|, h = n.(L - p) with n the normalized blend N / |N| of the vertex normals;
+    D > 16u d, or D > 64u h > -2D, or (band: auto) n.l = h / d in the band S kappa + F,
+    kappa = 1 / |N| (|h| for either side: the kernel's n is turned to the viewer)."""
     p = np.einsum("wc,tck->twk", weights, corners)
     n = np.einsum("wc,tck->twk", weights, normals)
-    n /= np.linalg.norm(n, axis=2, keepdims=True)
+    length = np.linalg.norm(n, axis=2)
+    n /= length[..., None]
     to_light = light - p
     d = np.linalg.norm(to_light, axis=2)
     h = np.abs((n * to_light).sum(axis=2))
     slack = FLOAT32_EPS * (4 * np.abs(p).sum(axis=2) + np.abs(light).sum())
-    return ((slack > BLIND_SPOT_SLOPE * d) | (slack > GRAZING_SLOPE * h)).any(axis=1)
+    in_band = band & (h < (DIRECTIONAL_GRAZING_SLOPE / length + DIRECTIONAL_GRAZING_FLOOR) * d)
+    return ((slack > BLIND_SPOT_SLOPE * d) | (slack > GRAZING_SLOPE * h) | in_band).any(axis=1)
 
 
 def native_shim():
@@ -355,12 +358,14 @@ SHAPES = (SceneObject(shape="sphere", shape_params={"radius": 1.0, "subdivisions
                       rotate=(10.0, 30.0, 0.0), translate=(-2.5, 0.0, 1.0)))
 
 
-def test_marks_hold_every_point_that_can_fire_on_shapes():
+@pytest.mark.parametrize("band", [False, True], ids=["fast", "auto"])
+def test_marks_hold_every_point_that_can_fire_on_shapes(band):
     """blind_spot_faces on a bind's own inputs (camera-relative, as the kernel reads them): a
     smooth sphere and torus and a flat box (tilted: no axis along a face's normal), with
     point and spot lights on a sphere's vertex, in a torus triangle, just off the box, near
-    and far; every triangle on which a sampled point fires is marked for that light, on one
-    thread or two, and a far light leaves most triangles clear."""
+    and far; every triangle on which a sampled point fires is marked for that light (with
+    n.l's band in auto), on one thread or two, and a far light leaves most triangles clear
+    (in auto, but for its terminators)."""
     base = plane_scene((), objects=SHAPES)
     g = build_geometry(base)
     world = g.positions.astype(np.float64) + np.asarray(g.eye)
@@ -375,22 +380,23 @@ def test_marks_hold_every_point_that_can_fire_on_shapes():
               Light(kind="point", position=(0.4, 1.0, 0.2), intensity=1.0),
               Light(kind="point", position=tuple(far), intensity=1.0))
     inputs = shading_inputs(plane_scene(lights, objects=SHAPES), g)
-    marks = blind_spot_faces(inputs).faces[1:]
+    marks = blind_spot_faces(inputs, band=band).faces[1:]
     corners = g.positions[g.faces].astype(np.float64)
     normals = g.normals[g.faces].astype(np.float64)
     for row, position in enumerate(inputs.lights.rows[:, L_POSITION:L_POSITION + 3]):
         marked = (marks & (1 << row)) != 0
-        hits = fires(corners, normals, np.float32(position).astype(np.float64), WEIGHTS)
+        hits = fires(corners, normals, np.float32(position).astype(np.float64), WEIGHTS, band)
         assert not (hits & ~marked).any(), f"light {row}: unmarked triangles fire"
         if np.allclose(position + g.eye, far):
-            assert marked.mean() < 0.2
+            # auto: only the triangles along its terminators (n.l's band, 0.111)
+            assert marked.mean() < (0.3 if band else 0.2)
         else:
             assert hits.any()  # the sampling finds the blind spot
     for threads in (1, 2):
         at = [blind_light(inputs.lights.rows[i, L_POSITION:L_POSITION + 3], 1 << i)
               for i in range(len(lights))]
         np.testing.assert_array_equal(mark(native_shim(), g.positions, g.normals, g.faces, at,
-                                           threads), marks)
+                                           threads, band=band), marks)
 
 
 @settings(max_examples=20, deadline=None, derandomize=True, database=None,

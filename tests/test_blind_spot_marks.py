@@ -61,7 +61,8 @@ def test_every_triangle_marked_gives_the_same_bits(name, precision, monkeypatch)
     computed = traced.shade("opencl", precision)
     real = blind_spot_faces  # every_triangle_marked's, not the patched one
     monkeypatch.setattr(opencl, "blind_spot_faces",
-                        lambda inputs, large=False: every_triangle_marked(inputs, large, real))
+                        lambda inputs, large=False, band=False:
+                        every_triangle_marked(inputs, large, real))
     traced.inputs = copy.copy(traced.inputs)  # a new binding: the marks are taken again
     everywhere = traced.shade("opencl", precision)
     for layer in LAYERS:

@@ -20,7 +20,8 @@ struct pc_blind_light {
 /* The slopes as reciprocals: 1 / B (B = BLIND_SPOT_SLOPE / u) and 1 / G (G = GRAZING_SLOPE /
  * u), powers of two, so that x * (1 / B) is x / B exactly; 4 SPARE; a directional light's
  * SPARE DIRECTIONAL_GRAZING_SLOPE and SPARE DIRECTIONAL_GRAZING_FLOOR; SPARE / LARGE_TRIANGLE
- * and the bit of a large triangle (0: none is looked for). */
+ * and the bit of a large triangle (0: none is looked for); whether point and spot lights
+ * have n.l's band (auto). */
 struct pc_blind_rule {
     double inv_slope_d;
     double inv_slope_h;
@@ -29,6 +30,7 @@ struct pc_blind_rule {
     double sun_floor;
     double large_ratio;
     unsigned large_bit;
+    int point_band; /* point and spot lights' n.l band too (auto: clear_of_band) */
 };
 
 /* Plain minimum and maximum (minsd, maxsd), which may drop a NaN: a triangle or light with a
@@ -134,6 +136,25 @@ static int sun_marked(const struct corners* k, const double* l,
     return !(low > least || high < -least);
 }
 
+/* Whether a point or spot light's n.l stays out of the band where float32's rounding of n and
+ * l alone exceeds n.l's share (n_dot_l_band of kernels/lights_at.h, the directional lights'
+ * test): |n.l| < S kappa + F, kappa = 1 / |N|. With |h| >= lowest (g's bound over max |n_i|)
+ * and d <= d_max (the farthest corner: d is convex), |n.l| = |h| / d >= lowest / d_max, and
+ * |N| >= |N.(L - p)| / d >= lowest m / d_max, so kappa <= d_max / (lowest m): clear where
+ * lowest / d_max > S d_max / (lowest m) + F (S and F spared). */
+static int clear_of_band(const struct corners* k, const double* at, double lowest,
+                         const struct pc_blind_rule* rule) {
+    double far = 0.0, m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0, d_max;
+    int j;
+    if (!(lowest > 0) || !(m > 0)) return 0;
+    for (j = 0; j < 3; j++) {
+        double e0 = at[0] - k->p[j][0], e1 = at[1] - k->p[j][1], e2 = at[2] - k->p[j][2];
+        far = high_of(far, e0 * e0 + e1 * e1 + e2 * e2);
+    }
+    d_max = __builtin_sqrt(far);
+    return lowest / d_max > rule->sun_slope * d_max / (lowest * m) + rule->sun_floor;
+}
+
 /* Whether the test can fire on the triangle for the light: for a point or spot light first
  * with the corners' largest D (one bound a triangle), then, where that leaves it undecided,
  * with D's blend over the triangle. */
@@ -159,6 +180,7 @@ static int marked(struct corners* k, const struct pc_blind_light* light,
         high = high_of(high, g[c]);
     }
     lowest = low > 0 ? low : (high < 0 ? -high : 0.0); /* |h| at least */
+    if (rule->point_band && !clear_of_band(k, at, lowest, rule)) return 1;
     largest = k->largest + light->size;
     if (lowest > largest * rule->inv_slope_h &&
         (lowest > largest * rule->inv_slope_d || lowest >= light->near))

@@ -104,22 +104,23 @@ class BlindLight(ctypes.Structure):
 class BlindRule(ctypes.Structure):
     """struct pc_blind_rule of blind_spot.c: 1 / B, 1 / G, the corners' 4 SPARE, a
     directional light's S and F spared, SPARE / LARGE_TRIANGLE and the bit of a large
-    triangle (0: not looked for)."""
+    triangle (0: not looked for), and whether point and spot lights have n.l's band."""
 
     _fields_ = [*((name, ctypes.c_double) for name in
                   ("inv_slope_d", "inv_slope_h", "corner_scale", "sun_slope", "sun_floor",
-                   "large_ratio")), ("large_bit", ctypes.c_uint)]
+                   "large_ratio")), ("large_bit", ctypes.c_uint), ("point_band", ctypes.c_int)]
 
 
 SLOPE_D, SLOPE_H = BLIND_SPOT_SLOPE / FLOAT32_EPS, GRAZING_SLOPE / FLOAT32_EPS  # 16 and 64
 
 
-def rule(large: bool) -> BlindRule:
-    """The rule's constants; large: whether large triangles are marked (LARGE_BIT)."""
+def rule(large: bool, band: bool = False) -> BlindRule:
+    """The rule's constants; large: whether large triangles are marked (LARGE_BIT); band:
+    whether point and spot lights have n.l's band besides D's test (auto)."""
     # powers of two: x * (1 / B) is x / B exactly
     return BlindRule(1 / SLOPE_D, 1 / SLOPE_H, 4 * SPARE, SPARE * DIRECTIONAL_GRAZING_SLOPE,
                      SPARE * DIRECTIONAL_GRAZING_FLOOR, SPARE / LARGE_TRIANGLE,
-                     LARGE_BIT if large else 0)
+                     LARGE_BIT if large else 0, int(band))
 
 
 def blind_light(position: np.ndarray, bits: int) -> BlindLight:
@@ -159,8 +160,10 @@ class BlindSpot:
     large: bool = False
 
 
-def blind_spot_faces(inputs: ShadingInputs, large: bool = False) -> BlindSpot:
-    """The marks of these inputs' triangles; large: large triangles marked too (fast, auto)."""
+def blind_spot_faces(inputs: ShadingInputs, large: bool = False, band: bool = False
+                     ) -> BlindSpot:
+    """The marks of these inputs' triangles; large: large triangles marked too (fast, auto);
+    band: point and spot lights marked where n.l's band can fire too (auto)."""
     rows = tuple(range(len(inputs.lights.rows)))
     g = inputs.geometry
     faces = np.zeros(len(g.faces) + 1, np.uint32)
@@ -173,7 +176,8 @@ def blind_spot_faces(inputs: ShadingInputs, large: bool = False) -> BlindSpot:
         faces[1:] = every | (LARGE_BIT if large else 0)
         return BlindSpot(rows, faces, large)
     lights_at = [rule_light(inputs, i, 1 << (i % BITS)) for i in rows]
-    faces[1:] = mark(tracer.shim, g.positions, g.normals, g.faces, lights_at, large=large)
+    faces[1:] = mark(tracer.shim, g.positions, g.normals, g.faces, lights_at, large=large,
+                     band=band)
     # (rows r and r + BITS share a bit: either marked, both get the test)
     found = int(np.bitwise_or.reduce(faces))
     return BlindSpot(tuple(i for i in rows if found & (1 << (i % BITS))), faces,
@@ -181,12 +185,13 @@ def blind_spot_faces(inputs: ShadingInputs, large: bool = False) -> BlindSpot:
 
 
 def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: np.ndarray,
-         lights: list[BlindLight], threads: int | None = None, large: bool = False
-         ) -> np.ndarray:
+         lights: list[BlindLight], threads: int | None = None, large: bool = False,
+         band: bool = False) -> np.ndarray:
     """(F,) uint32: for each triangle (faces (F, 3) into positions and vertex normals (V, 3)
     float32), the OR of the bits of the lights whose test can fire on it, and LARGE_BIT
-    where it is large if `large`, by blind_spot.c on `threads` threads (every core by
-    default) taking a range of triangles each."""
+    where it is large if `large` (with n.l's band for point and spot lights if `band`), by
+    blind_spot.c on `threads` threads (every core by default) taking a range of triangles
+    each."""
     positions = np.ascontiguousarray(positions, dtype=np.float32)
     normals = np.ascontiguousarray(normals, dtype=np.float32)
     faces = np.ascontiguousarray(faces, dtype=np.int32)
@@ -195,7 +200,7 @@ def mark(shim: ctypes.CDLL, positions: np.ndarray, normals: np.ndarray, faces: n
     out = np.empty(count, np.uint32)
     threads = max(1, min(threads or cores(), -(-count // THREADED)))
     bounds = [count * i // threads for i in range(threads + 1)]
-    constants = rule(large)
+    constants = rule(large, band)
 
     def work(i: int) -> None:
         shim.pc_blind_spot_marks(positions.ctypes.data, normals.ctypes.data, faces.ctypes.data,

@@ -44,7 +44,7 @@ from .buffers import aligned_empty
 from .camera import CameraFrame
 
 SHIM_NAME = "_embree_packets"
-ABI_VERSION = 7  # PC_ABI_VERSION of embree_packets.c
+ABI_VERSION = 8  # PC_ABI_VERSION of embree_packets.c
 PACKET_WORDS = 32  # PC_WORDS of embree_packets.c: 32-bit words a lane in its packet buffer
 ENVIRONMENT = "PHONGCAST_PACKETS"  # "0": embreex's loop, no native code loaded
 

@@ -20,7 +20,7 @@
  * phongcast.samples.SamplePattern, which the shim computes by the same hash, bit for bit.
  */
 
-#define PC_ABI_VERSION 7
+#define PC_ABI_VERSION 8
 
 typedef unsigned long pc_size_t;
 

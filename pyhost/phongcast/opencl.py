@@ -174,6 +174,7 @@ class KernelConfig:
     wide_specular: bool = False  # float64 specular path above WIDE_SHININESS
     blind_rows: tuple[int, ...] = ()  # the light-table rows whose blind-spot test can fire
     large_triangles: bool = False  # p from its float64 blend on large triangles
+    positional_band: bool = False  # n.l's band for point and spot lights too (auto)
 
     @classmethod
     def for_inputs(cls, inputs: ShadingInputs, precision: str,
@@ -188,14 +189,16 @@ class KernelConfig:
         if precision == "accurate":
             blind = BlindSpot((), np.zeros(1, np.uint32))
         else:
-            blind = blind or blind_spot_faces(inputs, large=marks_large(precision))
+            blind = blind or blind_spot_faces(inputs, large=marks_large(precision),
+                                              band=marks_band(precision))
         rows = blind.rows
         narrow = precision != "accurate" and any(
             kind == "spot" and row[L_INV_CONE_WIDTH] > NARROW_CONE
             for kind, row in zip(inputs.lights.kinds, inputs.lights.rows, strict=True))
         return cls(counts, precision, layers, blind_spot=bool(rows), narrow_cone=narrow,
                    wide_specular=precision == "auto" and max_shininess(inputs) > WIDE_SHININESS,
-                   blind_rows=rows, large_triangles=blind.large)
+                   blind_rows=rows, large_triangles=blind.large,
+                   positional_band=bool(rows) and marks_band(precision))
 
     def options(self) -> list[str]:
         counts = [f"-DN_{kind.upper()}={count}"
@@ -206,6 +209,7 @@ class KernelConfig:
         wide = [f"-DPC_BLIND_SPOT={int(self.blind_spot)}", f"-DPC_BLIND_SPOT_ROW(i)=({tested})",
                 f"-DBLIND_SPOT_BITS={BITS}", f"-DLARGE_TRIANGLE_BIT={LARGE_BIT}u",
                 f"-DPC_LARGE_TRIANGLES={int(self.large_triangles)}",
+                f"-DPC_POSITIONAL_BAND={int(self.positional_band)}",
                 f"-DPC_NARROW_CONE={int(self.narrow_cone)}",
                 f"-DPC_WIDE_SPECULAR={int(self.wide_specular)}",
                 f"-DUNIT_ROUNDOFF={FLOAT32_EPS!r}", f"-DBLIND_SPOT_SLOPE={BLIND_SPOT_SLOPE!r}",
@@ -222,6 +226,13 @@ def marks_large(precision: str) -> bool:
     """Whether large triangles are marked (blind_spot.py): in the float32 kernels, whose
     bounds assume p rounded by u |p| (accurate's p is float64 throughout)."""
     return precision != "accurate"
+
+
+def marks_band(precision: str) -> bool:
+    """Whether point and spot lights have n.l's band besides D's test (blind_spot.py,
+    kernels/lights_at.h): in auto, whose 1e-5 needs it near a far light's terminator; fast
+    states its bound there instead (docs/lighting.md)."""
+    return precision == "auto"
 
 
 def shadow_options(slots: tuple[int, ...]) -> list[str]:
@@ -398,7 +409,8 @@ class OpenCLShader:
             self._tables = {name: np.ascontiguousarray(a, dtype=self.real) for name, a in (
                 ("materials", materials), ("lights", lights), ("environment", environment))}
         # the triangles' blind-spot marks (blind_spot.py): lights-dependent, with the tables
-        blind = (blind_spot_faces(inputs, large=marks_large(self.precision))
+        blind = (blind_spot_faces(inputs, large=marks_large(self.precision),
+                                  band=marks_band(self.precision))
                  if self.precision != "accurate" else None)
         self._tables["face_lights"] = (blind.faces if blind is not None
                                        else np.zeros(1, np.uint32))
