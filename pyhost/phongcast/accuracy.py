@@ -66,6 +66,8 @@ GRAZING_SLOPE = 64 * FLOAT32_EPS
 #     |n.l| < DIRECTIONAL_GRAZING_SLOPE kappa + DIRECTIONAL_GRAZING_FLOOR,
 # 0.111 where kappa = 1 (6.4 degrees either side of the terminator). tests/test_kernel_units.py
 # holds float32's n.l to E and 8u; phongcast.blind_spot marks the triangles where it can fire.
+# A point or spot light's n.l has the same E besides the offset's D / d, so in auto its lanes
+# in this band take n.l from float64 h too (kernels/lights_at.h, PC_POSITIONAL_BAND).
 N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
 # D's 4u |p| is the float32 blend's rounding of p where a triangle's corners are about as far
 # from the eye as its points: the blend rounds by up to u (|p_0| + 2 sum_j w_j |p_j| + |p|)

@@ -37,7 +37,10 @@ of whose n_i.l lie beyond SPARE (S + F m), on one side, is clear (SPARE covers t
 float32's rounding of kappa: on a triangle so cleared |N| >= |N.l| > S, so kappa < 24 and its
 float32 value, N's blend error grown by the rsqrt, is within u (3 kappa + 3), under 100u).
 A wall or floor the light is well above or below is clear; on a
-smooth mesh, the triangles along the light's terminator are marked.
+smooth mesh, the triangles along the light's terminator are marked. In auto (band) a point or
+spot light is tested in the same band too: a triangle is clear of it where lowest / d_max >
+S d_max / (lowest m) + F, lowest the bound of |h| above and d_max the farthest corner's
+distance (|n.l| >= lowest / d_max, and kappa <= d_max / (lowest m) as |N| >= |g| / d).
 
 Large triangles (fast and auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
 rounding of p as 4u |p|, but it is up to u (3 P + |p|), P = max_j |p_j|: where P exceeds
