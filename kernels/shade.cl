@@ -80,7 +80,7 @@ PC_INLINE DirectLight direct_light(__constant const real *lights, Surface s, Pho
         out_specular, out_ambient, out_emissive, out_depth, out_normal, out_position, out_id
 
 // One block of VW pixels from `base`, its lanes' triangles `prim`; `tested` as in
-// ADD_LIGHTS_OF, with LARGE_TRIANGLE_BIT where a lane's triangle is large (surface.h).
+// ADD_LIGHTS_OF, with LARGE_TRIANGLE_BIT where some lane's triangle is large (surface.h).
 PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const uint tested) {
     maskv hit = convert_maskv(prim.v >= 0);
     vec3 background = row_vec3(environment, E_BACKGROUND);  // premultiplied: 0 if transparent
@@ -98,7 +98,7 @@ PC_INLINE void shade_block(SHADE_PARAMS, const int base, int_lanes prim, const u
         vec3 corners[6];
         vec3 *kept = tested && !all_lanes_equal(prim.v) ? corners : 0;
         Surface s = surface_at(positions, normals, triangles, prim, u, v, &material, kept,
-                               (tested & LARGE_TRIANGLE_BIT) != 0);
+                               large_lanes(face_lights, prim, tested));
         PhongMaterial m = material_at(materials, material);
         SurfaceSource src = {positions, normals, triangles, hit_prim, hit_u, hit_v, base, n};
         DirectLight direct = direct_light(lights, s, m, src, visibility, tested, kept);

@@ -99,15 +99,33 @@ PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
 }
 #endif
 
+#if PC_LARGE_TRIANGLES
+// The lanes whose own triangle is large (LARGE_TRIANGLE_BIT of blind_spot.py's word), in a
+// block whose marks (`tested`) have the bit: each lane's p follows its own triangle, never
+// its neighbours', so that a pixel's bits do not depend on which pixels share its block.
+PC_INLINE maskv large_lanes(__global const uint *face_lights, int_lanes prim, uint tested) {
+    if (!(tested & LARGE_TRIANGLE_BIT))
+        return (maskv)(0);
+    if (all_lanes_equal(prim.v))
+        return (maskv)(-1);
+    int_lanes large;
+    for (int k = 0; k < VW; ++k)
+        large.s[k] = (face_lights[prim.s[k] + 1] & LARGE_TRIANGLE_BIT) != 0;
+    return convert_maskv(large.v != 0);
+}
+#else
+#define large_lanes(face_lights, prim, tested) ((maskv)(0))
+#endif
+
 // Position, normal and view vector at each lane's hit; the material index of each lane's
 // triangle into `material`; the corners' positions and normals into `corners` (six), unless 0.
-// large: some lane's triangle is large against its distance from the eye (blind_spot.py's
-// mark, read with PC_LARGE_TRIANGLES): the float32 blend would round p by u times the
-// corners, not the u |p| that the blind-spot test's D (lights_at.h) and v assume, so p is
-// the float64 blend rounded once (u |p| in each component).
+// large: the lanes whose triangle is large against its distance from the eye (large_lanes):
+// the float32 blend would round p by u times the corners, not the u |p| that the blind-spot
+// test's D (lights_at.h) and v assume, so p is the float64 blend rounded once (u |p| in each
+// component).
 PC_INLINE Surface surface_at(__global const float *positions, __global const float *normals,
                           __global const int4 *triangles, int_lanes prim, realv u, realv v,
-                          int_lanes *material, vec3 *corners, const bool large) {
+                          int_lanes *material, vec3 *corners, const maskv large) {
     vec3 p[3], nv[3];
     gather_triangles(positions, normals, triangles, prim, p, nv, material);
     if (corners)
@@ -117,12 +135,12 @@ PC_INLINE Surface surface_at(__global const float *positions, __global const flo
         }
     vec3 ng = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
     Surface s;
+    s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
 #if PC_LARGE_TRIANGLES
-    if (large)
-        s.p = narrow(wide_barycentric(p[0], p[1], p[2], convert_widev(u), convert_widev(v)));
-    else
+    if (any_lane(large))
+        s.p = v3_pick(large, narrow(wide_barycentric(p[0], p[1], p[2], convert_widev(u),
+                                                     convert_widev(v))), s.p);
 #endif
-        s.p = position_from_barycentrics(p[0], p[1], p[2], u, v);
     s.v = v3_safe_normalize(v3_neg(s.p));  // the eye is the origin
     realv *kappa = 0;  // kept only where the blind-spot test may read it
 #if PC_BLIND_SPOT
