@@ -318,9 +318,9 @@ def test_an_adaptive_render_is_the_same_without_native_code(edges, monkeypatch):
     loop, NumPy's test): the same refined pixels, and the same image but where the two
     tracers took the other triangle of an edge two triangles share (Embree's packets and
     embreex's loop may pick either: 18 of the 3,072 first samples here, on the wall's
-    diagonal, the same t), whose other barycentrics round the same point's float64 blend
-    (the wall's large triangles, surface.h) an ulp or so apart: a few ulps in the image
-    (att = 1 / d^2, the power), far inside either render's bound."""
+    diagonal, the same t), whose other barycentrics may round the same point an ulp or so
+    apart (as auto's float64 blend on the wall's large triangles does): a few ulps in the
+    image (att = 1 / d^2, the power), far inside either render's bound."""
     native = render(edges, samples=16)
     assert native.sampling.tracer.native is not None
     monkeypatch.setattr(hits, "packet_tracer", lambda: None)

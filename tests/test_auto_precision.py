@@ -132,11 +132,11 @@ def test_the_program_follows_the_scene():
 
 
 def test_auto_is_fast_where_float32_holds():
-    """At shininess up to the threshold auto is the fast program itself (the plane's large
-    triangles too: both rebuild p from its float64 blend there) but for n.l's band near the
-    point and spot lights' terminators, which auto tests and fast does not: the same pixels
-    in every block whose marks fast's and auto's rules agree on, and every pixel within
-    1e-5."""
+    """At shininess up to the threshold auto is the fast program itself but for its large
+    triangles (the plane's: auto rebuilds p from its float64 blend there) and n.l's band near
+    the point and spot lights' terminators, which auto tests and fast does not: the same
+    pixels in every block whose marks fast's and auto's rules agree on, and every pixel
+    within 1e-5."""
     traced = trace_scene(scene((6.0, 2.0), LIGHTS))
     assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
     assert KernelConfig.for_inputs(traced.inputs, "auto").positional_band
@@ -144,10 +144,10 @@ def test_auto_is_fast_where_float32_holds():
     auto, fast = traced.shade("opencl", "auto"), traced.shade("opencl", "fast")
     prim = traced.hits.prim.reshape(-1) + 1
     differ = (blind_spot_faces(traced.inputs, large=True, band=True).faces[prim]
-              != blind_spot_faces(traced.inputs, large=True).faces[prim])
+              != blind_spot_faces(traced.inputs).faces[prim])
     blocks = differ.reshape(-1, VECTOR_WIDTH).any(axis=1)
     same = ~np.repeat(blocks, VECTOR_WIDTH).reshape(traced.hits.height, traced.hits.width)
-    assert 0.3 < same.mean() < 1  # the band marks the sphere's terminators, not the rest
+    assert 0.1 < same.mean() < 0.9  # the sphere's blocks but its terminators; not the plane
     for name in LAYERS:
         a, f = getattr(auto, name), getattr(fast, name)
         np.testing.assert_array_equal(a[same], f[same], err_msg=name)

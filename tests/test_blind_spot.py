@@ -437,14 +437,26 @@ def test_directional_light_grazing_a_tilted_plane(angle):
 def test_point_light_over_a_very_large_plane():
     """A point light 1 above a 200-wide plane (two triangles), shininess 5 (float32 in auto):
     the float32 blend of corners 100 units away rounds p by u times the corners, not u |p| as
-    D and v assume (2.1e-5 off in fast and auto, against fast's bound of 8.6e-6 and auto's
-    1e-5). The triangles are marked large, and fast and auto rebuild p from its float64
-    blend there: each within its bound."""
+    D and v assume (2.1e-5 off in fast and auto). The triangles are marked large, and auto
+    rebuilds p from its float64 blend there: within 1e-5. Fast keeps the float32 blend: its
+    bound grows by the ratio of that rounding to D's 4u |p|, (3 P / q + 1) / 4 (P the
+    corners' largest |p_j|_1, q the plane's distance from the eye, at most any hit's
+    |p|_1); without the growth it is 8.6e-6 here, which fast exceeds."""
     point, normal = on_the_plane((0.0, 0.0, 0.0), 0.0)
     light = Light(kind="point", position=tuple(point + normal), intensity=3.0)
     traced = trace_scene(plane_scene((light,), (0.0, 0.0, 0.0), size=200.0, pixels=24))
     assert blind_spot_faces(traced.inputs, large=True).large
-    for precision in ("fast", "auto"):
-        assert KernelConfig.for_inputs(traced.inputs, precision).large_triangles
-    assert not KernelConfig.for_inputs(traced.inputs, "accurate").large_triangles
-    check(traced)
+    assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
+    assert not KernelConfig.for_inputs(traced.inputs, "fast").large_triangles
+    check(traced, ("auto",))
+    g = traced.geometry
+    corners = g.positions[g.faces].astype(np.float64)
+    largest = np.abs(corners).sum(axis=2).max()
+    distance = abs(float(np.dot(corners[0, 0], normal)))
+    grown = tolerance("fast", traced.inputs) * (3 * largest / distance + 1) / 4
+    ref, fast = traced.shade("numpy"), traced.shade("opencl", "fast")
+    errors = {name: contract_error(getattr(fast, name), getattr(ref, name),
+                                   contract_floor(traced.inputs)) for name in LAYERS}
+    for name, err in errors.items():
+        assert err <= grown, f"fast {name}: error {err:.3g} > {grown:.3g}"
+    assert max(errors.values()) > tolerance("fast", traced.inputs)  # the growth is needed

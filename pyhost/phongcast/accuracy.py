@@ -74,11 +74,12 @@ N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
 # <= u (3 P + |p|), P = max_j |p_j| (|.| the sum of the magnitudes). That stays within 5/4 of
 # 4u |p|, leaving one light's term within about 5/4 x 112u = 140u (below 168u = 1e-5), where
 # P <= LARGE_TRIANGLE |p| on the whole triangle; elsewhere (a floor or wall of a few large
-# triangles, seen from near it) fast and auto take p from its float64 blend, rounded once:
-# u |p| (kernels/surface.h, phongcast.blind_spot marks the triangles). The 5/4 is argued for
-# D's terms only: the float32 specular's v takes p's rounding into tol_fast's 16 sh u, a bound
-# fitted with margin to measurement (docs/lighting.md), so on an unmarked triangle its 5/4 is
-# inside that margin, not proved.
+# triangles, seen from near it) auto takes p from its float64 blend, rounded once: u |p|
+# (kernels/surface.h, phongcast.blind_spot marks the triangles); fast keeps the float32
+# blend, and its bound there grows by (3 P / q + 1) / 4, q the nearest point's |p|. The 5/4
+# is argued for D's terms only: the float32 specular's v takes p's rounding into tol_fast's
+# 16 sh u, a bound fitted with margin to measurement (docs/lighting.md), so on an unmarked
+# triangle its 5/4 is inside that margin, not proved.
 LARGE_TRIANGLE = 4 / 3
 _SUN_SCALE = 1 / (N_DOT_L_SHARE - 8 * FLOAT32_EPS) + 1
 DIRECTIONAL_GRAZING_SLOPE = 3 * FLOAT32_EPS * _SUN_SCALE

@@ -42,7 +42,7 @@ spot light is tested in the same band too: a triangle is clear of it where lowes
 S d_max / (lowest m) + F, lowest the bound of |h| above and d_max the farthest corner's
 distance (|n.l| >= lowest / d_max, and kappa <= d_max / (lowest m) as |N| >= |g| / d).
 
-Large triangles (fast and auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
+Large triangles (auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
 rounding of p as 4u |p|, but it is up to u (3 P + |p|), P = max_j |p_j|: where P exceeds
 LARGE_TRIANGLE (4/3) times |p| at some point of the triangle, the triangle gets LARGE_BIT
 (a bit of its own beside the light rows'), and a block on it rebuilds p from its float64
@@ -165,7 +165,7 @@ class BlindSpot:
 
 def blind_spot_faces(inputs: ShadingInputs, large: bool = False, band: bool = False
                      ) -> BlindSpot:
-    """The marks of these inputs' triangles; large: large triangles marked too (fast, auto);
+    """The marks of these inputs' triangles; large: large triangles marked too (auto);
     band: point and spot lights marked where n.l's band can fire too (auto)."""
     rows = tuple(range(len(inputs.lights.rows)))
     g = inputs.geometry

@@ -223,9 +223,10 @@ class KernelConfig:
 
 
 def marks_large(precision: str) -> bool:
-    """Whether large triangles are marked (blind_spot.py): in the float32 kernels, whose
-    bounds assume p rounded by u |p| (accurate's p is float64 throughout)."""
-    return precision != "accurate"
+    """Whether large triangles are marked (blind_spot.py): in auto, whose 1e-5 needs p
+    rounded by u |p| there; fast keeps the float32 blend and states its grown bound (the
+    float64 p cost it 1.075x on the benchmark scene, whose wall is large: docs/lighting.md)."""
+    return precision == "auto"
 
 
 def marks_band(precision: str) -> bool:
