@@ -76,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:<24} {row['triangles']:>9,} {row['lights']:>6} {row['marked']:>7.1%} "
               f"{row['bind_ms']:>8.2f} {row['one_ms']:>11.2f} {row['ns']:>12.1f}")
     print(f"(medians of {repeats} calls; bind: blind_spot_faces on every core, every triangle "
-          f"marked without looking above {blind_spot.LARGEST:,} triangles x lights)")
+          f"marked without looking above {blind_spot.LARGEST:,} triangles x point and spot "
+          f"lights or {blind_spot.LARGEST_FACES:,} triangles)")
     return 0
 
 
