@@ -101,8 +101,8 @@ PC_INLINE wvec3 wide_barycentric(vec3 a, vec3 b, vec3 c, widev u, widev v) {
 
 #if PC_LARGE_TRIANGLES
 // The lanes whose own triangle is large (LARGE_TRIANGLE_BIT of blind_spot.py's word), in a
-// block whose marks (`tested`) have the bit: each lane's p follows its own triangle, never
-// its neighbours', so that a pixel's bits do not depend on which pixels share its block.
+// block whose marks (`tested`) have the bit: each lane's p follows its own triangle, not its
+// neighbours' (a small triangle's lane keeps the float32 blend the contract allows it).
 PC_INLINE maskv large_lanes(__global const uint *face_lights, int_lanes prim, uint tested) {
     if (!(tested & LARGE_TRIANGLE_BIT))
         return (maskv)(0);
