@@ -315,12 +315,10 @@ def test_face_normals_are_the_same_in_c_and_numpy(edges):
 
 def test_an_adaptive_render_is_the_same_without_native_code(edges, monkeypatch):
     """Native (the shim's sample rays, refine.c) or not (NumPy's positions through embreex's
-    loop, NumPy's test): the same refined pixels, and the same image but where the two
-    tracers took the other triangle of an edge two triangles share (Embree's packets and
-    embreex's loop may pick either: 18 of the 3,072 first samples here, on the wall's
-    diagonal, the same t), whose other barycentrics may round the same point an ulp or so
-    apart (as auto's float64 blend on the wall's large triangles does): a few ulps in the
-    image (att = 1 / d^2, the power), far inside either render's bound."""
+    loop, NumPy's test): the same refined pixels and the same image bit for bit. (The two
+    tracers may take the other triangle of an edge two triangles share, 18 of the 3,072
+    first samples here on the wall's diagonal, at the same t: fast's float32 blend rounds
+    that point the same from either; auto's float64 blend on large triangles may not.)"""
     native = render(edges, samples=16)
     assert native.sampling.tracer.native is not None
     monkeypatch.setattr(hits, "packet_tracer", lambda: None)
@@ -328,10 +326,7 @@ def test_an_adaptive_render_is_the_same_without_native_code(edges, monkeypatch):
     assert loop.sampling.tracer.native is None
     np.testing.assert_array_equal(native.sampling.refined, loop.sampling.refined)
     for name in Layers.DEFAULT:
-        a, b = getattr(native.layers, name), getattr(loop.layers, name)
-        assert np.count_nonzero(a != b) <= 0.002 * a.size, name
-        np.testing.assert_allclose(a, b, rtol=16 * np.finfo(np.float32).eps, atol=0,
-                                   err_msg=name)
+        np.testing.assert_array_equal(getattr(native.layers, name), getattr(loop.layers, name))
 
 
 def geometry_bytes(scene) -> int:

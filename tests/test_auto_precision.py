@@ -25,9 +25,8 @@ from phongcast.accuracy import (
     fast_tolerance,
     tolerance,
 )
-from phongcast.blind_spot import blind_spot_faces
 from phongcast.layers import Layers
-from phongcast.opencl import VECTOR_WIDTH, KernelConfig
+from phongcast.opencl import KernelConfig
 
 LAYERS = ("beauty", *Layers.TERMS, "normal")
 
@@ -132,25 +131,23 @@ def test_the_program_follows_the_scene():
 
 
 def test_auto_is_fast_where_float32_holds():
-    """At shininess up to the threshold auto is the fast program itself but for its large
-    triangles (the plane's: auto rebuilds p from its float64 blend there) and n.l's band near
-    the point and spot lights' terminators, which auto tests and fast does not: the same
-    pixels in every block whose marks fast's and auto's rules agree on, and every pixel
-    within 1e-5."""
-    traced = trace_scene(scene((6.0, 2.0), LIGHTS))
-    assert KernelConfig.for_inputs(traced.inputs, "auto").large_triangles
-    assert KernelConfig.for_inputs(traced.inputs, "auto").positional_band
-    assert not KernelConfig.for_inputs(traced.inputs, "fast").positional_band
-    auto, fast = traced.shade("opencl", "auto"), traced.shade("opencl", "fast")
-    prim = traced.hits.prim.reshape(-1) + 1
-    differ = (blind_spot_faces(traced.inputs, large=True, band=True).faces[prim]
-              != blind_spot_faces(traced.inputs).faces[prim])
-    blocks = differ.reshape(-1, VECTOR_WIDTH).any(axis=1)
-    same = ~np.repeat(blocks, VECTOR_WIDTH).reshape(traced.hits.height, traced.hits.width)
-    assert 0.1 < same.mean() < 0.9  # the sphere's blocks but its terminators; not the plane
+    """At shininess up to the threshold auto is the fast program itself, but for its large
+    triangles (auto rebuilds p from its float64 blend there) and n.l's band near point and
+    spot lights' terminators, which auto tests and fast does not: a sphere under a
+    directional light (neither applies) gives the same pixels bit for bit; the sphere on
+    its plane (large) under point and spot lights too (the band) differs, within 1e-5."""
+    plain = scene((6.0, 2.0), LIGHTS)
+    alone = trace_scene(replace(plain, objects=plain.objects[:1], lights=(LIGHTS[1],)))
+    assert not KernelConfig.for_inputs(alone.inputs, "auto").large_triangles
+    assert not KernelConfig.for_inputs(alone.inputs, "auto").positional_band
+    auto, fast = alone.shade("opencl", "auto"), alone.shade("opencl", "fast")
+    assert (alone.hits.prim >= 0).mean() > 0.1  # the sphere: an eighth of the image
     for name in LAYERS:
-        a, f = getattr(auto, name), getattr(fast, name)
-        np.testing.assert_array_equal(a[same], f[same], err_msg=name)
+        np.testing.assert_array_equal(getattr(auto, name), getattr(fast, name), err_msg=name)
+    traced = trace_scene(plain)
+    config = KernelConfig.for_inputs(traced.inputs, "auto")
+    assert config.large_triangles and config.positional_band
+    assert not KernelConfig.for_inputs(traced.inputs, "fast").positional_band
     check_auto(traced)
 
 

@@ -388,8 +388,8 @@ def test_marks_hold_every_point_that_can_fire_on_shapes(band):
         hits = fires(corners, normals, np.float32(position).astype(np.float64), WEIGHTS, band)
         assert not (hits & ~marked).any(), f"light {row}: unmarked triangles fire"
         if np.allclose(position + g.eye, far):
-            # auto: only the triangles along its terminators (n.l's band, 0.111)
-            assert marked.mean() < (0.3 if band else 0.2)
+            # auto: the triangles along its terminators too (n.l's band, 0.111)
+            assert marked.mean() < 0.2
         else:
             assert hits.any()  # the sampling finds the blind spot
     for threads in (1, 2):

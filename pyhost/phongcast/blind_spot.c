@@ -1,5 +1,5 @@
-/* blind_spot.c: which triangles fast mode's blind-spot test can fire on, for which lights,
- * for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
+/* blind_spot.c: which triangles the float32 kernels' blind-spot tests can fire on, for which
+ * lights, and (auto) which are large, for phongcast.blind_spot (whose docstring derives the rule and docs/lighting.md
  * explains it). Built into the same library as embree_packets.c (it needs nothing of Embree)
  * and called through ctypes, which releases the GIL: Python threads mark ranges of triangles
  * side by side. In float64, in the order of operations the derivation writes them; no libc.
@@ -138,21 +138,20 @@ static int sun_marked(const struct corners* k, const double* l,
 
 /* Whether a point or spot light's n.l stays out of the band where float32's rounding of n and
  * l alone exceeds n.l's share (n_dot_l_band of kernels/lights_at.h, the directional lights'
- * test): |n.l| < S kappa + F, kappa = 1 / |N|. With |h| >= lowest (g's bound over max |n_i|)
- * and d <= d_max (the farthest corner: d is convex), |n.l| = |h| / d >= lowest / d_max, and
- * |N| >= |N.(L - p)| / d >= lowest m / d_max, so kappa <= d_max / (lowest m): clear where
- * lowest / d_max > S d_max / (lowest m) + F (S and F spared). */
+ * test): |n.l| < S kappa + F, kappa = 1 / |N|. n.l = g / (|N| d), g = N.(L - p), so the band
+ * is |g| < d (S + F |N|) <= d_max (S + F m), d_max the farthest corner's distance (d is
+ * convex) and m = max |n_i| (|N| <= m); |g| >= lowest m (lowest: g's bound over m): clear
+ * where lowest m > d_max (S + F m), S and F spared, as sun_marked for a directional light. */
 static int clear_of_band(const struct corners* k, const double* at, double lowest,
                          const struct pc_blind_rule* rule) {
-    double far = 0.0, m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0, d_max;
+    double far = 0.0, m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0;
     int j;
     if (!(lowest > 0) || !(m > 0)) return 0;
     for (j = 0; j < 3; j++) {
         double e0 = at[0] - k->p[j][0], e1 = at[1] - k->p[j][1], e2 = at[2] - k->p[j][2];
         far = high_of(far, e0 * e0 + e1 * e1 + e2 * e2);
     }
-    d_max = __builtin_sqrt(far);
-    return lowest / d_max > rule->sun_slope * d_max / (lowest * m) + rule->sun_floor;
+    return lowest * m > __builtin_sqrt(far) * (rule->sun_slope + rule->sun_floor * m);
 }
 
 /* Whether the test can fire on the triangle for the light: for a point or spot light first

@@ -38,9 +38,9 @@ float32's rounding of kappa: on a triangle so cleared |N| >= |N.l| > S, so kappa
 float32 value, N's blend error grown by the rsqrt, is within u (3 kappa + 3), under 100u).
 A wall or floor the light is well above or below is clear; on a
 smooth mesh, the triangles along the light's terminator are marked. In auto (band) a point or
-spot light is tested in the same band too: a triangle is clear of it where lowest / d_max >
-S d_max / (lowest m) + F, lowest the bound of |h| above and d_max the farthest corner's
-distance (|n.l| >= lowest / d_max, and kappa <= d_max / (lowest m) as |N| >= |g| / d).
+spot light is tested in the same band too: n.l = g / (|N| d), so the band is |g| < d (S + F
+|N|) <= d_max (S + F m), d_max the farthest corner's distance, and a triangle is clear of it
+where lowest m > d_max (S + F m), lowest m the bound of |g| above.
 
 Large triangles (auto; kernels/surface.h, accuracy.py): D takes the float32 blend's
 rounding of p as 4u |p|, but it is up to u (3 P + |p|), P = max_j |p_j|: where P exceeds

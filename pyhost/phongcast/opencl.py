@@ -198,7 +198,8 @@ class KernelConfig:
         return cls(counts, precision, layers, blind_spot=bool(rows), narrow_cone=narrow,
                    wide_specular=precision == "auto" and max_shininess(inputs) > WIDE_SHININESS,
                    blind_rows=rows, large_triangles=blind.large,
-                   positional_band=bool(rows) and marks_band(precision))
+                   positional_band=marks_band(precision) and any(
+                       inputs.lights.kinds[row] != "directional" for row in rows))
 
     def options(self) -> list[str]:
         counts = [f"-DN_{kind.upper()}={count}"
