@@ -23,6 +23,7 @@ build; only the tracer's shim (Tracer.packets) is swapped, on the same Embree de
 from __future__ import annotations
 
 import argparse
+import ast
 import shlex
 import statistics
 import subprocess
@@ -46,8 +47,21 @@ from phongcast.shadows import trace_shadows
 from phongcast.tables import ShadingInputs, shading_inputs
 
 REPO = Path(__file__).resolve().parent.parent  # run from the source tree, as bench/ab.py
-SOURCES = ("embree_packets.c", "refine.c", "blind_spot.c")
-CFLAGS = ("-O2", "-fPIC", "-ffp-contract=off", "-fno-math-errno")  # setup.py's
+
+
+def setup_build() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The shim's C sources (file names) and compiler flags, as setup.py states them: read from
+    its text, which runs setup() when imported."""
+    tree = ast.parse((REPO / "setup.py").read_text())
+    flags = next(ast.literal_eval(node.value) for node in ast.walk(tree)
+                 if isinstance(node, ast.Assign)
+                 and any(isinstance(t, ast.Name) and t.id == "CFLAGS" for t in node.targets))
+    sources = next(ast.literal_eval(node.args[1]) for node in ast.walk(tree)
+                   if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "Extension")
+    return tuple(Path(source).name for source in sources), tuple(flags)
+
+
+SOURCES, CFLAGS = setup_build()
 
 
 @dataclass(frozen=True)

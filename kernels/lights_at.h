@@ -147,6 +147,12 @@ PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
     return in;
 }
 
+// (index and w: see point_light_tested)
+PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
+                                             Surface s, WideBlock *w) {
+    return at_surface(directional_light(row, s.p), s);
+}
+
 #if PC_BLIND_SPOT
 // Where float32's n.l cannot be trusted to n.l's share of the contract whatever the light:
 // n and l are off by u in each component, so n.l by E = u (3 kappa + 5) absolutely
@@ -154,7 +160,7 @@ PC_INLINE IncidentLight at_surface(IncidentLight in, Surface s) {
 // kappa = 1); below -2E the true n.l is negative too, and the lane unlit either way. A
 // directional light's whole test; a point or spot light's besides D's.
 PC_INLINE maskv n_dot_l_band(realv n_dot_l, Surface s) {
-    realv e = R(UNIT_ROUNDOFF) * (R(3) * s.kappa + R(5));
+    realv e = R(N_DOT_L_ERROR_SLOPE) * s.kappa + R(N_DOT_L_ERROR_FLOOR);
     return (n_dot_l < R(DIRECTIONAL_GRAZING_SLOPE) * s.kappa + R(DIRECTIONAL_GRAZING_FLOOR)) &
            (n_dot_l > R(-2) * e);
 }
@@ -226,7 +232,7 @@ PC_INLINE IncidentLight point_light_tested(__constant const real *row, const int
 // (tests/test_blind_spot.py).
 PC_INLINE IncidentLight directional_light_tested(__constant const real *row, const int index,
                                                  Surface s, WideBlock *w) {
-    IncidentLight in = at_surface(directional_light(row, s.p), s);
+    IncidentLight in = directional_light_at(row, index, s, w);
     maskv grazing = n_dot_l_band(in.n_dot_l, s);
     if (any_lane(grazing)) {
         widev n_dot_l = w3_dot(wide_parts(s, w, 2)->n, wide_sun_direction(row));
@@ -247,11 +253,6 @@ PC_INLINE IncidentLight directional_light_tested(__constant const real *row, con
 #define point_light_tested point_light_at
 #define spot_light_tested spot_light_at
 #endif
-
-PC_INLINE IncidentLight directional_light_at(__constant const real *row, const int index,
-                                             Surface s, WideBlock *w) {
-    return at_surface(directional_light(row, s.p), s);
-}
 
 PC_INLINE IncidentLight point_light_at(__constant const real *row, const int index, Surface s,
                                        WideBlock *w) {

@@ -14,6 +14,7 @@ import pytest
 
 from kernel_harness import rounded, run
 from phongcast import reference as ref
+from phongcast.accuracy import N_DOT_L_ERROR_FLOOR, N_DOT_L_ERROR_SLOPE
 from phongcast.opencl import VECTOR_WIDTH
 
 PRECISIONS = ["fast", "accurate"]
@@ -262,7 +263,8 @@ def test_directional_n_dot_l():
     blend = ref.position_from_barycentrics(n0, n1, n2, uu, vv)
     kappa = 1 / np.linalg.norm(blend, axis=1)
     want = ref.dot(ref.interpolate_normal(n0, n1, n2, uu, vv, n0), l)
-    check("n.l", got, want, u * (3 * kappa + 5) + 8 * u * np.abs(want))
+    error = N_DOT_L_ERROR_SLOPE * kappa + N_DOT_L_ERROR_FLOOR  # E = u (3 kappa + 5)
+    check("n.l", got, want, error + 8 * u * np.abs(want))
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

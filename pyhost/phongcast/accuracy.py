@@ -69,6 +69,7 @@ GRAZING_SLOPE = 64 * FLOAT32_EPS
 # A point or spot light's n.l has the same E besides the offset's D / d, so in auto its lanes
 # in this band take n.l from float64 h too (kernels/lights_at.h, PC_POSITIONAL_BAND).
 N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
+N_DOT_L_ERROR_SLOPE, N_DOT_L_ERROR_FLOOR = 3 * FLOAT32_EPS, 5 * FLOAT32_EPS  # E's kappa and 1
 # D's 4u |p| is the float32 blend's rounding of p where a triangle's corners are about as far
 # from the eye as its points: the blend rounds by up to u (|p_0| + 2 sum_j w_j |p_j| + |p|)
 # <= u (3 P + |p|), P = max_j |p_j| (|.| the sum of the magnitudes). That stays within 5/4 of
@@ -82,8 +83,8 @@ N_DOT_L_SHARE = GRAZING_SLOPE + BLIND_SPOT_SLOPE  # 80u
 # triangle its 5/4 is inside that margin, not proved.
 LARGE_TRIANGLE = 4 / 3
 _SUN_SCALE = 1 / (N_DOT_L_SHARE - 8 * FLOAT32_EPS) + 1
-DIRECTIONAL_GRAZING_SLOPE = 3 * FLOAT32_EPS * _SUN_SCALE
-DIRECTIONAL_GRAZING_FLOOR = 5 * FLOAT32_EPS * _SUN_SCALE
+DIRECTIONAL_GRAZING_SLOPE = N_DOT_L_ERROR_SLOPE * _SUN_SCALE
+DIRECTIONAL_GRAZING_FLOOR = N_DOT_L_ERROR_FLOOR * _SUN_SCALE
 # A spot light's cone, clamp((cd - cos(outer)) / width, 0, 1)^2, multiplies float32's
 # rounding of cd and cos(outer) (a few u) by 1 / width: its relative error was about
 # 3u / width at its worst pixel (measured: 4.9e-5 at width 0.0038, tests/test_auto_precision.py).

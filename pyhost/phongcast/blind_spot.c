@@ -46,15 +46,17 @@ static double abs_of(double x) { return __builtin_fabs(x); }
 static const int PAIR_I[6] = {0, 1, 2, 0, 0, 1};
 static const int PAIR_J[6] = {0, 1, 2, 1, 2, 2};
 
-/* What the rule needs of a triangle whatever the light: n_i.p_j, 1 / max |n_i| (0 where every
- * normal is 0), the corners' part of D / u (4 |p_j|, spared) and its largest; the corners, for
+/* What the rule needs of a triangle whatever the light: n_i.p_j, m = max |n_i| and 1 / m (0
+ * where every normal is 0), the corners' |p_j|, their part of D / u (4 |p_j|, spared) and its
+ * largest; the corners, for
  * the centroid and the radius about it, which only a triangle left undecided needs (centred
  * set once they are computed); finite: whether every coordinate is. */
 struct corners {
     double p[3][3]; /* p[j][c]: corner j */
     double n[3][3]; /* n[i][c]: vertex normal i */
     double n_dot_p[3][3];
-    double inv_m;
+    double m, inv_m;
+    double norm1[3];
     double corner[3];
     double largest;
     int finite;
@@ -84,12 +86,12 @@ static void load_corners(const float* positions, const float* normals, const int
             k->n_dot_p[i][j] = k->n[i][0] * k->p[j][0] + k->n[i][1] * k->p[j][1] +
                                k->n[i][2] * k->p[j][2];
     }
-    longest = __builtin_sqrt(longest);
-    k->inv_m = longest > 0 ? 1.0 / longest : 0.0;
+    k->m = __builtin_sqrt(longest);
+    k->inv_m = k->m > 0 ? 1.0 / k->m : 0.0;
     k->largest = 0.0;
     for (j = 0; j < 3; j++) {
-        k->corner[j] = corner_scale *
-                       (abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]));
+        k->norm1[j] = abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]);
+        k->corner[j] = corner_scale * k->norm1[j];
         k->largest = high_of(k->largest, k->corner[j]);
     }
     k->centred = 0;
@@ -123,10 +125,10 @@ static int above(const double g[6], const double slack[6], double inv_slope, dou
  * bound it on the whole triangle: clear where all of them lie beyond S + F m, on one side. */
 static int sun_marked(const struct corners* k, const double* l,
                       const struct pc_blind_rule* rule) {
-    double m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0, low, high, least;
+    double low, high, least;
     int i;
     if (!k->finite) return 1;
-    least = rule->sun_slope + rule->sun_floor * m;
+    least = rule->sun_slope + rule->sun_floor * k->m;
     low = high = k->n[0][0] * l[0] + k->n[0][1] * l[1] + k->n[0][2] * l[2];
     for (i = 1; i < 3; i++) {
         double x = k->n[i][0] * l[0] + k->n[i][1] * l[1] + k->n[i][2] * l[2];
@@ -144,7 +146,7 @@ static int sun_marked(const struct corners* k, const double* l,
  * where lowest m > d_max (S + F m), S and F spared, as sun_marked for a directional light. */
 static int clear_of_band(const struct corners* k, const double* at, double lowest,
                          const struct pc_blind_rule* rule) {
-    double far = 0.0, m = k->inv_m > 0 ? 1.0 / k->inv_m : 0.0;
+    double far = 0.0, m = k->m;
     int j;
     if (!(lowest > 0) || !(m > 0)) return 0;
     for (j = 0; j < 3; j++) {
@@ -219,7 +221,7 @@ static int large(struct corners* k, const struct pc_blind_rule* rule) {
         sign[c] = k->p[0][c] + k->p[1][c] + k->p[2][c] < 0 ? -1.0 : 1.0;
     q = sign[0] * k->p[0][0] + sign[1] * k->p[0][1] + sign[2] * k->p[0][2];
     for (j = 0; j < 3; j++) {
-        largest = high_of(largest, abs_of(k->p[j][0]) + abs_of(k->p[j][1]) + abs_of(k->p[j][2]));
+        largest = high_of(largest, k->norm1[j]);
         q = low_of(q, sign[0] * k->p[j][0] + sign[1] * k->p[j][1] + sign[2] * k->p[j][2]);
     }
     largest *= rule->large_ratio;

@@ -24,6 +24,8 @@ from .accuracy import (
     DIRECTIONAL_GRAZING_SLOPE,
     FLOAT32_EPS,
     GRAZING_SLOPE,
+    N_DOT_L_ERROR_FLOOR,
+    N_DOT_L_ERROR_SLOPE,
     NARROW_CONE,
     WIDE_SHININESS,
     highlight_cutoff,
@@ -217,6 +219,8 @@ class KernelConfig:
                 f"-DGRAZING_SLOPE={GRAZING_SLOPE!r}",
                 f"-DDIRECTIONAL_GRAZING_SLOPE={DIRECTIONAL_GRAZING_SLOPE!r}",
                 f"-DDIRECTIONAL_GRAZING_FLOOR={DIRECTIONAL_GRAZING_FLOOR!r}",
+                f"-DN_DOT_L_ERROR_SLOPE={N_DOT_L_ERROR_SLOPE!r}",
+                f"-DN_DOT_L_ERROR_FLOOR={N_DOT_L_ERROR_FLOOR!r}",
                 f"-DNARROW_CONE={NARROW_CONE!r}",
                 f"-DWIDE_SHININESS={WIDE_SHININESS!r}"]
         return [*counts, *writes, *shadow_options(self.shadow_slots), *wide,
