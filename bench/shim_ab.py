@@ -51,7 +51,7 @@ REPO = Path(__file__).resolve().parent.parent  # run from the source tree, as be
 
 def setup_build() -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The shim's C sources (file names) and compiler flags, as setup.py states them: read from
-    its text, which runs setup() when imported."""
+    its text, which runs setup() when imported (the source tree's: only a build needs it)."""
     tree = ast.parse((REPO / "setup.py").read_text())
     flags = next(ast.literal_eval(node.value) for node in ast.walk(tree)
                  if isinstance(node, ast.Assign)
@@ -60,8 +60,6 @@ def setup_build() -> tuple[tuple[str, ...], tuple[str, ...]]:
                    if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "Extension")
     return tuple(Path(source).name for source in sources), tuple(flags)
 
-
-SOURCES, CFLAGS = setup_build()
 
 
 @dataclass(frozen=True)
@@ -83,8 +81,9 @@ def build(spec: str, into: Path, zig: list[str]) -> Path:
     revision, _, patch = spec.partition("+")
     folder = into / f"shim-{len(list(into.glob('shim-*')))}"
     folder.mkdir(parents=True)
+    names, flags = setup_build()
     sources = []
-    for name in SOURCES:
+    for name in names:
         path = folder / name
         if revision == "WORK":
             path.write_bytes((REPO / "pyhost" / "phongcast" / name).read_bytes())
@@ -97,7 +96,7 @@ def build(spec: str, into: Path, zig: list[str]) -> Path:
         subprocess.run(["git", "apply", "-p3", str(Path(patch).resolve())], cwd=folder,
                        check=True)
     out = folder / "shim.so"
-    subprocess.run([*zig, "cc", *CFLAGS, "-shared", "-nostdlib", *sources, "-o", str(out)],
+    subprocess.run([*zig, "cc", *flags, "-shared", "-nostdlib", *sources, "-o", str(out)],
                    check=True, env={"ZIG_GLOBAL_CACHE_DIR": str(into / "zig"),
                                     "ZIG_LOCAL_CACHE_DIR": str(into / "zig"),
                                     "PATH": "/usr/bin:/bin"})
